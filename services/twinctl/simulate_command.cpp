@@ -515,9 +515,10 @@ std::string fmt_g(double v, int prec = 6) {
 
 twin::mbs::LinearSolverKind parse_solver(const std::string& s) {
   if (s == "auto") return twin::mbs::LinearSolverKind::automatic;
+  if (s == "sparse") return twin::mbs::LinearSolverKind::sparse;
   if (s == "cholmod") return twin::mbs::LinearSolverKind::cholmod;
   if (s == "dense") return twin::mbs::LinearSolverKind::dense;
-  throw InputProblem("--solver: unknown linear solver '" + s + "' (expected auto, cholmod or dense)");
+  throw InputProblem("--solver: unknown linear solver '" + s + "' (expected auto, sparse, cholmod or dense)");
 }
 
 int fail2(const std::string& msg) {
@@ -841,8 +842,8 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
   auto* xi = sim->add_option("--penalty-xi", given->xi, "penalty formulation: damping ratio (default 1)");
   auto* om = sim->add_option("--penalty-omega", given->omega,
                              "penalty formulation: natural frequency, rad/s (default 10)");
-  sim->add_option("--solver", opts->solver, "linear solver: auto (dense below 48 coordinates) | cholmod | dense")
-      ->check(CLI::IsMember({"auto", "cholmod", "dense"}))
+  sim->add_option("--solver", opts->solver, "linear solver: auto (dense below 48 coordinates, else sparse) | sparse (CHOLMOD ordering and symbolic analysis, LDL^T over them) | cholmod (CHOLMOD's numeric factorization too) | dense")
+      ->check(CLI::IsMember({"auto", "sparse", "cholmod", "dense"}))
       ->capture_default_str();
   sim->add_option("--every", opts->every, "write every Nth step (the initial state and the last step always)")
       ->check(CLI::PositiveNumber)

@@ -22,7 +22,7 @@ struct SimulateOptions {
   std::optional<double> dt, alpha, tolerance, penalty_xi, penalty_omega;
   std::optional<int> max_iterations;
   std::optional<std::string> formulation;  // ali3p | matrixr | penalty
-  std::string solver = "auto";             // auto | cholmod | dense
+  std::string solver = "auto";             // auto | sparse | cholmod | dense
   int every = 1;                           // write every Nth step (and the first and last)
   int max_halvings = 6;                    // retries of a step that does not converge
   bool full_newton = false;                // refactorize at every Newton iteration

@@ -757,8 +757,8 @@ TEST(EngineKinematics, NonAssemblingModelNamesAConstraint) {
 }
 
 TEST(EngineKinematics, MasslessUnconstrainedPointNamesItsCoordinate) {
-  for (LinearSolverKind solver : {LinearSolverKind::dense, LinearSolverKind::cholmod}) {
-    SCOPED_TRACE(solver == LinearSolverKind::dense ? "dense" : "cholmod");
+  for (LinearSolverKind solver : {LinearSolverKind::dense, LinearSolverKind::sparse, LinearSolverKind::cholmod}) {
+    SCOPED_TRACE(static_cast<int>(solver));
     ModelBuilder b("loose", 2);
     const PointId O = b.add_point("O", {0, 0, 0}, true);
     const PointId P = b.add_point("P", {1, 0, 0});
@@ -1337,9 +1337,10 @@ struct Counts {
 };
 
 Counts count_step_allocations(const std::shared_ptr<const Model>& m, Formulation f, int steps,
-                              std::string* solver) {
+                              LinearSolverKind kind, std::string* solver) {
   IntegratorOptions io;
   io.formulation = f;
+  io.solver = kind;
   auto integ = make_integrator(m, io);
   Data d(*m);
   integ->initialize(d);
@@ -1384,10 +1385,10 @@ TEST(EngineAllocation, CountersSeeAllocations) {
 // The first step included: ALI3-P and penalty size their per-row penalty factors on the
 // first step (fill_step_alpha / fill_alpha into an empty vector), one malloc.
 void expect_no_allocation(const std::shared_ptr<const Model>& m, Formulation f, int steps,
-                          const char* solver_expected) {
+                          const char* solver_expected, LinearSolverKind kind = LinearSolverKind::automatic) {
   SuiteSparseHook hook;
   std::string solver;
-  const Counts c = count_step_allocations(m, f, steps, &solver);
+  const Counts c = count_step_allocations(m, f, steps, kind, &solver);
   EXPECT_EQ(solver, solver_expected);
   testing::Test::RecordProperty("operator_new", std::to_string(c.news));
   testing::Test::RecordProperty("malloc", std::to_string(c.mallocs));
@@ -1421,19 +1422,29 @@ std::shared_ptr<const Model> chain(int n) {
   return std::make_shared<const Model>(b.build());
 }
 
-// 30 bars: 60 coordinates, above dense_below = 48, so CHOLMOD factorizes and solves.
+// 30 bars: 60 coordinates, above dense_below = 48, so the sparse LDL^T factorizes and
+// solves (automatic), or CHOLMOD itself (cholmod).
 // cholmod_solve2 (SuiteSparse 5.12) re-creates its Y/E workspace at every call: it leaves
 // them reshaped, so cholmod_ensure_dense finds the wrong dimensions on the next call and
 // frees and reallocates them (2-3 mallocs per solve). Before b5001da, cholmod_factorize
 // also built the permuted copy A(p,p) at every call (cholmod_ptranspose).
+TEST(EngineAllocation, Ali3pStepDoesNotAllocateSparse) {
+  expect_no_allocation(chain(30), Formulation::ali3p, 3, "sparse");
+}
+TEST(EngineAllocation, MatrixRStepDoesNotAllocateSparse) {
+  expect_no_allocation(chain(30), Formulation::matrix_r, 3, "sparse");
+}
+TEST(EngineAllocation, PenaltyStepDoesNotAllocateSparse) {
+  expect_no_allocation(chain(30), Formulation::penalty, 3, "sparse");
+}
 TEST(EngineAllocation, Ali3pStepDoesNotAllocateCholmod) {
-  expect_no_allocation(chain(30), Formulation::ali3p, 3, "cholmod");
+  expect_no_allocation(chain(30), Formulation::ali3p, 3, "cholmod", LinearSolverKind::cholmod);
 }
 TEST(EngineAllocation, MatrixRStepDoesNotAllocateCholmod) {
-  expect_no_allocation(chain(30), Formulation::matrix_r, 3, "cholmod");
+  expect_no_allocation(chain(30), Formulation::matrix_r, 3, "cholmod", LinearSolverKind::cholmod);
 }
 TEST(EngineAllocation, PenaltyStepDoesNotAllocateCholmod) {
-  expect_no_allocation(chain(30), Formulation::penalty, 3, "cholmod");
+  expect_no_allocation(chain(30), Formulation::penalty, 3, "cholmod", LinearSolverKind::cholmod);
 }
 
 }  // namespace

@@ -5,8 +5,9 @@
 //             accelerations (Bayo & Ledesma 1996; Cuadrado, Cardenal, Morer, Bayo 2000).
 //  - matrixr: independent coordinates z, q' = R z', trapezoidal rule on z.
 //  - penalty: dependent coordinates, constraints as stiff springs, no multipliers.
-// The leading matrix is sparse and factorized with CHOLMOD (symbolic analysis once per
-// integrator); small models may use a dense Cholesky instead (LinearSolverKind::automatic).
+// The leading matrix is sparse: CHOLMOD orders it and analyses its pattern once per
+// integrator, and each step factorizes it (LDL^T) over that pattern; small models use a
+// dense Cholesky instead (LinearSolverKind, twin/mbs/linear_solvers.hpp).
 #include <memory>
 #include <string>
 
@@ -18,7 +19,10 @@ enum class Formulation { ali3p, matrix_r, penalty };
 Formulation parse_formulation(const std::string& s);  // "ali3p" | "matrixr" | "penalty"
 std::string to_string(Formulation f);
 
-enum class LinearSolverKind { automatic, cholmod, dense };
+// automatic: dense below dense_below coordinates, else sparse. sparse: CHOLMOD's ordering
+// and symbolic analysis, numeric LDL^T replayed over them; cholmod: CHOLMOD's numeric
+// factorization as well; dense: Cholesky on the full matrix.
+enum class LinearSolverKind { automatic, sparse, cholmod, dense };
 
 struct IntegratorOptions {
   Formulation formulation = Formulation::ali3p;
@@ -61,7 +65,7 @@ class Integrator {
   // Advances d by dt. On failure d is restored to the start of the step and the report
   // says why, so the caller can shrink the step and go on. Does not allocate.
   virtual StepReport step(Data& d, double dt) = 0;
-  // Name of the linear solver in use ("cholmod" or "dense").
+  // Name of the linear solver in use ("sparse", "cholmod" or "dense").
   virtual std::string solver_name() const = 0;
 
  protected:

@@ -143,7 +143,7 @@ LocalExpr ModelBuilder::compile(const VecExpr& e, ColumnMap& cols) const {
     const int coord = t.is_vector ? vectors_[t.index].coord : points_[t.index].coord;
     const int col = cols.column(coord);
     for (int k = 1; k < dim_; ++k) cols.column(coord + k);
-    out.terms.push_back({col, coord, t.coeff});
+    out.add_term(col, coord, t.coeff);
   }
   if (dim_ == 2) out.constant.z() = 0.0;
   return out;

@@ -1,7 +1,5 @@
 #include "twin/mbs/system.hpp"
 
-#include <cholmod.h>
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -10,192 +8,15 @@
 
 namespace twin::mbs {
 
-namespace {
-
-// Dense Cholesky in place (column-major, lower), for models small enough that CHOLMOD's
-// per-call overhead would dominate. Written here rather than Eigen::LLT because it must
-// report the column where positive definiteness was lost.
-class DenseSolver final : public SymmetricSolver {
- public:
-  explicit DenseSolver(int n) : n_(n), a_(static_cast<size_t>(n) * n, 0.0), l_(a_.size(), 0.0) {}
-  double* values() override { return a_.data(); }
-  std::string name() const override { return "dense"; }
-  bool factorize(int* failed) override {
-    // Row-major L so that the inner products run over contiguous memory.
-    const int n = n_;
-    double max_diag = 0.0;
-    for (int j = 0; j < n; ++j) max_diag = std::max(max_diag, std::abs(a_[j * n + j]));
-    const double tiny = 1e-14 * std::max(max_diag, 1e-300);
-    for (int i = 0; i < n; ++i) {
-      double* li = l_.data() + static_cast<size_t>(i) * n;
-      for (int j = 0; j < i; ++j) {
-        const double* lj = l_.data() + static_cast<size_t>(j) * n;
-        double s = a_[j * n + i];  // A(i, j), i > j, stored column-major lower
-        for (int k = 0; k < j; ++k) s -= li[k] * lj[k];
-        li[j] = s * inv_diag_[static_cast<size_t>(j)];
-      }
-      double d = a_[i * n + i];
-      for (int k = 0; k < i; ++k) d -= li[k] * li[k];
-      if (!(d > tiny)) {
-        if (failed) *failed = i;
-        return false;
-      }
-      li[i] = std::sqrt(d);
-      inv_diag_[static_cast<size_t>(i)] = 1.0 / li[i];
-    }
-    return true;
-  }
-  void solve(const double* b, double* x) override {
-    const int n = n_;
-    if (x != b) std::copy(b, b + n, x);
-    for (int i = 0; i < n; ++i) {  // L y = b
-      const double* li = l_.data() + static_cast<size_t>(i) * n;
-      double s = x[i];
-      for (int k = 0; k < i; ++k) s -= li[k] * x[k];
-      x[i] = s * inv_diag_[static_cast<size_t>(i)];
-    }
-    for (int i = n - 1; i >= 0; --i) {  // L^T x = y
-      x[i] *= inv_diag_[static_cast<size_t>(i)];
-      const double* li = l_.data() + static_cast<size_t>(i) * n;
-      for (int k = 0; k < i; ++k) x[k] -= li[k] * x[i];
-    }
-  }
-
- private:
-  int n_;
-  std::vector<double> a_, l_, inv_diag_ = std::vector<double>(static_cast<size_t>(n_), 0.0);
-};
-
-// CHOLMOD over the fixed pattern. The fill-reducing ordering (AMD) is computed once and
-// applied to the pattern here, so that CHOLMOD factorizes with the natural ordering: given
-// its own permutation it would permute (and allocate) the whole matrix at every
-// factorization. values() are in the caller's order; factorize() scatters them.
-class CholmodSolver final : public SymmetricSolver {
- public:
-  CholmodSolver(int n, const std::vector<int>& colptr, const std::vector<int>& rowind) : n_(n) {
-    cholmod_start(&c_);
-    c_.print = 0;
-    c_.error_handler = nullptr;
-    c_.quick_return_if_not_posdef = 1;
-    const size_t nnz = rowind.size();
-    values_.assign(nnz, 0.0);
-    // 1. AMD on the caller's pattern (upper triangle, stype 1).
-    cholmod_sparse* A0 = cholmod_allocate_sparse(n, n, nnz, 1, 1, 1, CHOLMOD_REAL, &c_);
-    std::copy(colptr.begin(), colptr.end(), static_cast<int*>(A0->p));
-    std::copy(rowind.begin(), rowind.end(), static_cast<int*>(A0->i));
-    std::fill_n(static_cast<double*>(A0->x), nnz, 1.0);
-    cholmod_factor* L0 = cholmod_analyze(A0, &c_);
-    if (!L0) throw std::runtime_error("CHOLMOD: symbolic analysis failed");
-    perm_.assign(static_cast<const int*>(L0->Perm), static_cast<const int*>(L0->Perm) + n);
-    cholmod_free_factor(&L0, &c_);
-    cholmod_free_sparse(&A0, &c_);
-    std::vector<int> inv(static_cast<size_t>(n));
-    for (int k = 0; k < n; ++k) inv[static_cast<size_t>(perm_[static_cast<size_t>(k)])] = k;
-    // 2. The permuted pattern, upper triangle, and where each caller entry goes.
-    std::vector<std::vector<std::pair<int, int>>> cols(static_cast<size_t>(n));  // (row, caller slot)
-    for (int j = 0; j < n; ++j)
-      for (int s = colptr[static_cast<size_t>(j)]; s < colptr[static_cast<size_t>(j) + 1]; ++s) {
-        const int i = rowind[static_cast<size_t>(s)];
-        const int pi = inv[static_cast<size_t>(i)], pj = inv[static_cast<size_t>(j)];
-        cols[static_cast<size_t>(std::max(pi, pj))].push_back({std::min(pi, pj), s});
-      }
-    A_ = cholmod_allocate_sparse(n, n, nnz, 1, 1, 1, CHOLMOD_REAL, &c_);
-    int* Ap = static_cast<int*>(A_->p);
-    int* Ai = static_cast<int*>(A_->i);
-    to_perm_.assign(nnz, 0);
-    size_t k = 0;
-    for (int j = 0; j < n; ++j) {
-      Ap[j] = static_cast<int>(k);
-      auto& c = cols[static_cast<size_t>(j)];
-      std::sort(c.begin(), c.end());
-      for (const auto& [row, slot] : c) {
-        Ai[k] = row;
-        to_perm_[static_cast<size_t>(slot)] = static_cast<int>(k);
-        ++k;
-      }
-    }
-    Ap[n] = static_cast<int>(k);
-    std::fill_n(static_cast<double*>(A_->x), nnz, 1.0);
-    // 3. Symbolic analysis in the natural (already permuted) order, once.
-    // Simplicial LDL^T, so that solve() can run the two triangular sweeps itself:
-    // cholmod_solve2 reshapes its workspace on every call and then reallocates it.
-    c_.nmethods = 1;
-    c_.method[0].ordering = CHOLMOD_NATURAL;
-    c_.postorder = 0;
-    c_.supernodal = CHOLMOD_SIMPLICIAL;
-    c_.final_ll = 0;
-    L_ = cholmod_analyze(A_, &c_);
-    if (!L_) throw std::runtime_error("CHOLMOD: symbolic analysis failed");
-    work_.assign(static_cast<size_t>(n), 0.0);
-  }
-  ~CholmodSolver() override {
-    cholmod_free_factor(&L_, &c_);
-    cholmod_free_sparse(&A_, &c_);
-    cholmod_finish(&c_);
-  }
-  double* values() override { return values_.data(); }
-  std::string name() const override { return "cholmod"; }
-  bool factorize(int* failed) override {
-    double* x = static_cast<double*>(A_->x);
-    for (size_t s = 0; s < values_.size(); ++s) x[to_perm_[s]] = values_[s];
-    cholmod_factorize(A_, L_, &c_);
-    if (c_.status == CHOLMOD_NOT_POSDEF || L_->minor < static_cast<size_t>(n_)) {
-      if (failed) *failed = perm_[std::min(L_->minor, static_cast<size_t>(n_ - 1))];
-      return false;
-    }
-    if (c_.status < CHOLMOD_OK || L_->is_super) return false;
-    // LDL^T succeeds on indefinite matrices: the leading matrix must be definite.
-    const int* Lp = static_cast<const int*>(L_->p);
-    const double* Lx = static_cast<const double*>(L_->x);
-    double dmax = 0.0;
-    for (int j = 0; j < n_; ++j) dmax = std::max(dmax, std::abs(Lx[Lp[j]]));
-    for (int j = 0; j < n_; ++j)
-      if (!(Lx[Lp[j]] > 1e-14 * dmax)) {
-        if (failed) *failed = perm_[static_cast<size_t>(j)];
-        return false;
-      }
-    return true;
-  }
-  void solve(const double* b, double* x) override {
-    const int* Lp = static_cast<const int*>(L_->p);
-    const int* Li = static_cast<const int*>(L_->i);
-    const int* Lnz = static_cast<const int*>(L_->nz);
-    const double* Lx = static_cast<const double*>(L_->x);
-    double* y = work_.data();
-    for (int k = 0; k < n_; ++k) y[k] = b[perm_[static_cast<size_t>(k)]];
-    const bool ll = L_->is_ll;
-    for (int j = 0; j < n_; ++j) {  // L y = b (column sweep)
-      if (ll) y[j] /= Lx[Lp[j]];
-      const double yj = y[j];
-      for (int k = Lp[j] + 1; k < Lp[j] + Lnz[j]; ++k) y[Li[k]] -= Lx[k] * yj;
-    }
-    if (!ll)
-      for (int j = 0; j < n_; ++j) y[j] /= Lx[Lp[j]];  // D
-    for (int j = n_ - 1; j >= 0; --j) {  // L^T x = y
-      double s = y[j];
-      for (int k = Lp[j] + 1; k < Lp[j] + Lnz[j]; ++k) s -= Lx[k] * y[Li[k]];
-      y[j] = ll ? s / Lx[Lp[j]] : s;
-    }
-    for (int k = 0; k < n_; ++k) x[perm_[static_cast<size_t>(k)]] = y[k];
-  }
-
- private:
-  int n_;
-  cholmod_common c_{};
-  cholmod_sparse* A_ = nullptr;
-  cholmod_factor* L_ = nullptr;
-  std::vector<double> values_, work_;
-  std::vector<int> perm_, to_perm_;
-};
-
-}  // namespace
-
 System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   phi = phi_t = phi_tt = jdot = Eigen::VectorXd::Zero(m.nc);
   Q = Eigen::VectorXd::Zero(m.nq);
   int off = 0;
-  for (const auto& c : m.constraints) {
+  for (size_t i = 0; i < m.constraints.size(); ++i) {
+    const auto& c = m.constraints[i];
     jac_offset_.push_back(off);
+    cslots_.push_back({m.constraint_row[i], c->rows(), c->cols(), off, c->dofs().data()});
+    if (c->time_dependent()) rheonomic_.push_back(static_cast<int>(i));
     off += c->rows() * c->cols();
   }
   jac_.assign(static_cast<size_t>(off), 0.0);
@@ -246,7 +67,7 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
   const int n = m_.nq;
   dense_ = kind == LinearSolverKind::dense || (kind == LinearSolverKind::automatic && n < dense_below);
   if (dense_) {
-    solver_ = std::make_unique<DenseSolver>(n);
+    solver_ = make_dense_solver(n);
   } else {
     // Column j holds rows i <= j (upper triangle), sorted, diagonal last.
     std::vector<std::set<int>> rows(static_cast<size_t>(n));
@@ -265,7 +86,7 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
       for (int i : rows[static_cast<size_t>(j)]) rowind_.push_back(i);
     }
     colptr_[static_cast<size_t>(n)] = static_cast<int>(rowind_.size());
-    solver_ = std::make_unique<CholmodSolver>(n, colptr_, rowind_);
+    solver_ = make_sparse_solver(kind, n, colptr_, rowind_);
   }
   for (const auto& b : m_.mass) mass_blocks_.push_back(make_block(b.dofs));
   // M is constant: its scattered values are computed once.
@@ -321,13 +142,11 @@ void System::eval_constraints(const EvalContext& x, bool jacobian) {
 }
 
 void System::eval_time_terms(const EvalContext& x) {
+  // Phi_t and Phi_tt stay zero (from the constructor) outside the rheonomic constraints.
   const auto& cs = m_.constraints;
-  for (size_t i = 0; i < cs.size(); ++i) {
-    const int r = m_.constraint_row[i];
-    if (cs[i]->time_dependent())
-      cs[i]->time_derivatives(x, phi_t.data() + r, phi_tt.data() + r);
-    else
-      for (int k = 0; k < cs[i]->rows(); ++k) phi_t[r + k] = phi_tt[r + k] = 0.0;
+  for (int i : rheonomic_) {
+    const int r = m_.constraint_row[static_cast<size_t>(i)];
+    cs[static_cast<size_t>(i)]->time_derivatives(x, phi_t.data() + r, phi_tt.data() + r);
   }
 }
 
@@ -355,29 +174,23 @@ void System::eval_forces(const EvalContext& x, bool tangents) {
 }
 
 void System::jac_times(const double* v, double* out) const {
-  const auto& cs = m_.constraints;
-  for (size_t i = 0; i < cs.size(); ++i) {
-    const int rows = cs[i]->rows(), cols = cs[i]->cols();
-    const double* J = jac_.data() + jac_offset_[i];
-    const auto& dofs = cs[i]->dofs();
-    for (int r = 0; r < rows; ++r) {
+  for (const ConstraintSlot& c : cslots_) {
+    const double* J = jac_.data() + c.jac;
+    for (int r = 0; r < c.rows; ++r, J += c.cols) {
       double s = 0.0;
-      for (int c = 0; c < cols; ++c) s += J[r * cols + c] * v[dofs[c]];
-      out[m_.constraint_row[i] + r] = s;
+      for (int k = 0; k < c.cols; ++k) s += J[k] * v[c.dofs[k]];
+      out[c.row + r] = s;
     }
   }
 }
 
 void System::jac_transpose_add(const double* w, double* out) const {
-  const auto& cs = m_.constraints;
-  for (size_t i = 0; i < cs.size(); ++i) {
-    const int rows = cs[i]->rows(), cols = cs[i]->cols();
-    const double* J = jac_.data() + jac_offset_[i];
-    const auto& dofs = cs[i]->dofs();
-    for (int r = 0; r < rows; ++r) {
-      const double wr = w[m_.constraint_row[i] + r];
+  for (const ConstraintSlot& c : cslots_) {
+    const double* J = jac_.data() + c.jac;
+    for (int r = 0; r < c.rows; ++r, J += c.cols) {
+      const double wr = w[c.row + r];
       if (wr == 0.0) continue;
-      for (int c = 0; c < cols; ++c) out[dofs[c]] += J[r * cols + c] * wr;
+      for (int k = 0; k < c.cols; ++k) out[c.dofs[k]] += J[k] * wr;
     }
   }
 }
@@ -444,20 +257,20 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
   else
     for (size_t i = 0; i < nv; ++i) values[i] = cm * mass_values_[i];
   if (cj != 0.0) {
-    const auto& cs = m_.constraints;
-    for (size_t i = 0; i < cs.size(); ++i) {
-      const int rows = cs[i]->rows(), cols = cs[i]->cols();
-      const double* J = jac_.data() + jac_offset_[i];
-      const double* w = row_weight ? row_weight + m_.constraint_row[i] : nullptr;
+    for (size_t i = 0; i < cslots_.size(); ++i) {
+      const ConstraintSlot& cs = cslots_[i];
+      const int cols = cs.cols;
+      const double* J = jac_.data() + cs.jac;
+      const double* w = row_weight ? row_weight + cs.row : nullptr;
       // J^T W J is symmetric: its upper triangle, scattered once per pair.
-      const Block& blk = constraint_blocks_[i];
-      for (int r = 0; r < rows; ++r) {
+      const int* slots = constraint_blocks_[i].slot.data();
+      for (int r = 0; r < cs.rows; ++r) {
         const double* Jr = J + r * cols;
         const double wr = cj * (w ? w[r] : 1.0);
         for (int a = 0; a < cols; ++a) {
           const double ja = wr * Jr[a];
           if (ja == 0.0) continue;
-          const int* slot = blk.slot.data() + a * cols;
+          const int* slot = slots + a * cols;
           for (int c = a; c < cols; ++c) values[slot[c]] += ja * Jr[c];
         }
       }

@@ -13,20 +13,9 @@
 
 #include "twin/mbs/data.hpp"
 #include "twin/mbs/integrator.hpp"
+#include "twin/mbs/linear_solvers.hpp"
 
 namespace twin::mbs {
-
-// A symmetric positive-definite solver over the fixed pattern (one triangle of it).
-class SymmetricSolver {
- public:
-  virtual ~SymmetricSolver() = default;
-  // Factorizes the matrix whose triangle values are `values()`. On failure returns
-  // false and sets *failed_column (the coordinate where positive definiteness was lost).
-  virtual bool factorize(int* failed_column) = 0;
-  virtual void solve(const double* b, double* x) = 0;  // x = A^-1 b (b and x may alias)
-  virtual double* values() = 0;                         // entries, in the pattern's order
-  virtual std::string name() const = 0;
-};
 
 class System {
  public:
@@ -41,6 +30,7 @@ class System {
   // Stage 1: Phi (nc) and, with jacobian, the element Jacobian blocks.
   void eval_constraints(const EvalContext& x, bool jacobian);
   // Stage 2: Phi_t, Phi_tt (nc) of rheonomic constraints (zero elsewhere).
+  bool rheonomic() const { return !rheonomic_.empty(); }
   void eval_time_terms(const EvalContext& x);
   // Stage 3: (d/dt Phi_q) qd (nc).
   void eval_jdot(const EvalContext& x);
@@ -78,7 +68,14 @@ class System {
   void scatter(const Block& b, const double* B, double scale, double* values) const;
 
   const Model& m_;
-  // Element Jacobians: constraint i at jac_offset_[i], rows x cols row-major.
+  // Per constraint, what the products need without virtual calls: first row in Phi,
+  // rows, cols, offset of its Jacobian block (rows x cols, row-major) in jac_, dofs.
+  struct ConstraintSlot {
+    int row, rows, cols, jac;
+    const int* dofs;
+  };
+  std::vector<ConstraintSlot> cslots_;
+  std::vector<int> rheonomic_;  // constraints with Phi_t (drivers)
   std::vector<int> jac_offset_;
   std::vector<double> jac_;
   std::vector<int> force_offset_;  // force i: cols x cols blocks in K_ and C_, cols in Qf_

@@ -48,10 +48,14 @@ struct VecExpr {
 
 // Element-level (compiled) expression over an element's local columns. col is the local
 // column of the first of the D components, coord the index in q of that component.
+// Most terms are +-x (point differences, unit vectors): `scalar` marks coeff = s I, which
+// value(), rate() and add_gradient() then apply as one scaling instead of a 3x3 product.
 struct LocalTerm {
   int col = 0;
   int coord = 0;
   Mat3 coeff = Mat3::Identity();
+  bool scalar = true;
+  double s = 1.0;
 };
 
 struct LocalExpr {
@@ -59,28 +63,50 @@ struct LocalExpr {
   Vec3 constant = Vec3::Zero();
   int dim = 3;
 
+  void add_term(int col, int coord, const Mat3& coeff) {
+    LocalTerm t{col, coord, coeff, false, coeff(0, 0)};
+    // Only the first dim columns act: planar coordinates read with z = 0.
+    const Mat3 si = t.s * Mat3::Identity();
+    t.scalar = coeff.leftCols(dim) == si.leftCols(dim);
+    terms.push_back(t);
+  }
+
   Vec3 value(const double* q) const {
     Vec3 v = constant;
-    for (const auto& t : terms) v.noalias() += t.coeff * read(q + t.coord);
+    for (const auto& t : terms) add(t, q + t.coord, v);
     return v;
   }
   // Time derivative (the constant drops out).
   Vec3 rate(const double* qd) const {
     Vec3 v = Vec3::Zero();
-    for (const auto& t : terms) v.noalias() += t.coeff * read(qd + t.coord);
+    for (const auto& t : terms) add(t, qd + t.coord, v);
     return v;
   }
   // jrow[col + j] += (w^T C)_j: the derivative of w . expr, for a constant w.
   void add_gradient(const Vec3& w, double* jrow) const {
     for (const auto& t : terms) {
-      const Vec3 g = t.coeff.transpose() * w;
-      for (int j = 0; j < dim; ++j) jrow[t.col + j] += g[j];
+      double* g = jrow + t.col;
+      if (t.scalar) {
+        for (int j = 0; j < dim; ++j) g[j] += t.s * w[j];
+      } else {
+        const Vec3 c = t.coeff.transpose() * w;
+        for (int j = 0; j < dim; ++j) g[j] += c[j];
+      }
     }
   }
   bool empty() const { return terms.empty(); }
 
  private:
-  Vec3 read(const double* p) const { return dim == 3 ? Vec3(p[0], p[1], p[2]) : Vec3(p[0], p[1], 0.0); }
+  void add(const LocalTerm& t, const double* p, Vec3& v) const {
+    const double z = dim == 3 ? p[2] : 0.0;
+    if (t.scalar) {
+      v[0] += t.s * p[0];
+      v[1] += t.s * p[1];
+      v[2] += t.s * z;
+    } else {
+      v.noalias() += t.coeff * Vec3(p[0], p[1], z);
+    }
+  }
 };
 
 // The planar 90-degree rotation, embedded in 3x3 (z untouched).

@@ -1,0 +1,114 @@
+// The three symmetric solvers against Eigen's dense Cholesky on patterns with fill
+// (an arrow with a band, which AMD reorders), and their report of a matrix that is not
+// positive definite.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+#include <set>
+
+#include "twin/mbs/linear_solvers.hpp"
+
+namespace twin::mbs {
+namespace {
+
+struct Problem {
+  int n = 0;
+  std::vector<int> colptr, rowind;  // upper triangle, rows sorted per column
+  Eigen::MatrixXd A;                // the full symmetric matrix
+};
+
+// Band of half-width 2, plus a dense last row/column and a few random couplings: enough
+// structure for AMD to permute and for L to fill.
+Problem make_problem(int n, unsigned seed, bool definite) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<std::set<int>> rows(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    for (int i = std::max(0, j - 2); i <= j; ++i) rows[static_cast<size_t>(j)].insert(i);
+    rows[static_cast<size_t>(n - 1)].insert(j);
+  }
+  for (int k = 0; k < n; ++k) {
+    const int a = static_cast<int>(rng() % n), b = static_cast<int>(rng() % n);
+    rows[static_cast<size_t>(std::max(a, b))].insert(std::min(a, b));
+  }
+  Problem p;
+  p.n = n;
+  p.A = Eigen::MatrixXd::Zero(n, n);
+  for (int j = 0; j < n; ++j) {
+    p.colptr.push_back(static_cast<int>(p.rowind.size()));
+    for (int i : rows[static_cast<size_t>(j)]) {
+      p.rowind.push_back(i);
+      if (i != j) p.A(i, j) = p.A(j, i) = u(rng);
+    }
+  }
+  p.colptr.push_back(static_cast<int>(p.rowind.size()));
+  // Diagonal dominance makes it definite; one negative pivot makes it indefinite.
+  for (int j = 0; j < n; ++j) p.A(j, j) = p.A.row(j).cwiseAbs().sum() + 1.0;
+  if (!definite) p.A(n / 2, n / 2) = -1.0;
+  return p;
+}
+
+void fill(SymmetricSolver& s, const Problem& p, bool dense) {
+  double* v = s.values();
+  if (dense) {
+    for (int j = 0; j < p.n; ++j)
+      for (int i = 0; i < p.n; ++i) v[j * p.n + i] = p.A(i, j);
+    return;
+  }
+  for (int j = 0; j < p.n; ++j)
+    for (int k = p.colptr[static_cast<size_t>(j)]; k < p.colptr[static_cast<size_t>(j) + 1]; ++k)
+      v[k] = p.A(p.rowind[static_cast<size_t>(k)], j);
+}
+
+TEST(LinearSolvers, AgreeWithEigenCholesky) {
+  for (int n : {5, 40, 200}) {
+    const Problem p = make_problem(n, 7u + static_cast<unsigned>(n), true);
+    Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+    const Eigen::VectorXd ref = p.A.llt().solve(b);
+    for (LinearSolverKind kind : {LinearSolverKind::sparse, LinearSolverKind::cholmod, LinearSolverKind::dense}) {
+      SCOPED_TRACE("n = " + std::to_string(n) + ", kind " + std::to_string(static_cast<int>(kind)));
+      const bool dense = kind == LinearSolverKind::dense;
+      auto s = dense ? make_dense_solver(n) : make_sparse_solver(kind, n, p.colptr, p.rowind);
+      // Twice, with different values: the second factorization must not see the first.
+      for (double scale : {1.0, 3.0}) {
+        Problem q = p;
+        q.A *= scale;
+        fill(*s, q, dense);
+        int failed = -2;
+        ASSERT_TRUE(s->factorize(&failed));
+        Eigen::VectorXd x(n);
+        s->solve(b.data(), x.data());
+        EXPECT_LT((x - ref / scale).lpNorm<Eigen::Infinity>(), 1e-12 * ref.lpNorm<Eigen::Infinity>());
+        Eigen::VectorXd y = b;
+        s->solve(y.data(), y.data());  // in place
+        EXPECT_LT((y - x).lpNorm<Eigen::Infinity>(), 1e-15 * x.lpNorm<Eigen::Infinity>());
+      }
+    }
+  }
+}
+
+TEST(LinearSolvers, IndefiniteMatrixIsReportedWithAColumn) {
+  const int n = 40;
+  const Problem p = make_problem(n, 3u, false);
+  for (LinearSolverKind kind : {LinearSolverKind::sparse, LinearSolverKind::cholmod, LinearSolverKind::dense}) {
+    SCOPED_TRACE(static_cast<int>(kind));
+    const bool dense = kind == LinearSolverKind::dense;
+    auto s = dense ? make_dense_solver(n) : make_sparse_solver(kind, n, p.colptr, p.rowind);
+    fill(*s, p, dense);
+    int failed = -1;
+    EXPECT_FALSE(s->factorize(&failed));
+    EXPECT_GE(failed, 0);
+    EXPECT_LT(failed, n);
+    // And it recovers: the definite matrix factorizes afterwards.
+    const Problem ok = make_problem(n, 3u, true);
+    fill(*s, ok, dense);
+    EXPECT_TRUE(s->factorize(&failed));
+    Eigen::VectorXd b = Eigen::VectorXd::Ones(n), x(n);
+    s->solve(b.data(), x.data());
+    EXPECT_LT((ok.A * x - b).lpNorm<Eigen::Infinity>(), 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace twin::mbs

@@ -1,0 +1,35 @@
+#pragma once
+// Symmetric positive-definite solvers over the fixed pattern of a model's system matrix.
+//  - dense:   Cholesky on the full matrix, for small models (below ~50 coordinates the
+//             sparse bookkeeping costs more than the flops it saves).
+//  - sparse:  CHOLMOD's symbolic analysis (AMD ordering, elimination tree, the pattern of
+//             every row of L), once per model; the numeric LDL^T replays that pattern
+//             without searching it (twin/mbs/linear_solvers.cpp says why it is ours).
+//  - cholmod: CHOLMOD for the numeric factorization too (simplicial LDL^T), to compare.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "twin/mbs/integrator.hpp"
+
+namespace twin::mbs {
+
+class SymmetricSolver {
+ public:
+  virtual ~SymmetricSolver() = default;
+  // Factorizes the matrix whose triangle values are `values()`. On failure returns
+  // false and sets *failed_column (the coordinate where positive definiteness was lost).
+  virtual bool factorize(int* failed_column) = 0;
+  virtual void solve(const double* b, double* x) = 0;  // x = A^-1 b (b and x may alias)
+  virtual double* values() = 0;                         // entries, in the pattern's order
+  virtual std::string name() const = 0;
+};
+
+// Dense: values() is the n x n matrix, column-major, lower triangle read.
+std::unique_ptr<SymmetricSolver> make_dense_solver(int n);
+// Sparse kinds: the pattern is the upper triangle in compressed columns, each column's
+// rows sorted (colptr n+1, rowind); values() follow rowind.
+std::unique_ptr<SymmetricSolver> make_sparse_solver(LinearSolverKind kind, int n, const std::vector<int>& colptr,
+                                                    const std::vector<int>& rowind);
+
+}  // namespace twin::mbs
