@@ -13,6 +13,9 @@ add_library(twin_mbs ${twin_mbs_sources})
 target_include_directories(twin_mbs PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(twin_mbs SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(twin_mbs PUBLIC Eigen3::Eigen PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+# The engine runs inside observers in real time: -O3 (vectorized small loops) whatever
+# the build type, except Debug.
+target_compile_options(twin_mbs PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
 
 # twin/models: the YAML model file compiler.
 file(GLOB twin_models_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/models/*.cpp)

@@ -145,18 +145,23 @@ double max_diff(const Data& a, const Data& b, int nq) {
   return (a.q.head(nq) - b.q.head(nq)).lpNorm<Eigen::Infinity>();
 }
 
+// The three formulations integrate different equations (the trapezoidal rule on q with
+// projections, on z, and on q with constraint springs); at dt = 20 us they agree after 1 s
+// to 1e-6 in every coordinate. At 0.1 ms the penalty formulation is still 2.4e-6 away.
 TEST(ReferenceFiveBar, FormulationsAgreeAtSmallSteps) {
   auto m = load("five_bar.yaml");
-  const SimRun a = simulate(m, Formulation::ali3p, 1e-4, 1.0);
-  const SimRun r = simulate(m, Formulation::matrix_r, 1e-4, 1.0);
-  const SimRun p = simulate(m, Formulation::penalty, 1e-4, 1.0);
-  const double ar = max_diff(a.d, r.d, m->nq), ap = max_diff(a.d, p.d, m->nq);
+  const SimRun a = simulate(m, Formulation::ali3p, 2e-5, 1.0);
+  const SimRun r = simulate(m, Formulation::matrix_r, 2e-5, 1.0);
+  const SimRun p = simulate(m, Formulation::penalty, 2e-5, 1.0);
+  const double ar = max_diff(a.d, r.d, m->nq), ap = max_diff(a.d, p.d, m->nq), rp = max_diff(r.d, p.d, m->nq);
   RecordProperty("ali3p_vs_matrixr", sci(ar));
   RecordProperty("ali3p_vs_penalty", sci(ap));
+  RecordProperty("matrixr_vs_penalty", sci(rp));
   EXPECT_LT(ar, 1e-6);
-  // The penalty formulation keeps a violation of order force / alpha (2e-7 here); its
-  // trajectory stays within a few 1e-6 after 1 s (docs/performance.md).
-  EXPECT_LT(ap, 1e-5);
+  EXPECT_LT(ap, 1e-6);
+  EXPECT_LT(rp, 1e-6);
+  // The penalty formulation keeps a violation of order force / alpha.
+  EXPECT_LT(p.max_violation, 1e-7);
 }
 
 TEST(ReferenceFourBar, AssemblesAndRunsWithEveryFormulation) {

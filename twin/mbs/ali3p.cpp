@@ -64,7 +64,7 @@ class Ali3p final : public FormulationBase {
         ++rep.factorizations;
       }
       sys_.solve(r_.data(), dq_.data());
-      d.q += dq_;
+      correct(d, dq_);
       rep.iterations = it;
       rep.residual = dq_.lpNorm<Eigen::Infinity>();
       if (!std::isfinite(rep.residual)) return fail(d, rep, it, "the iteration diverged (not finite)");

@@ -2,6 +2,8 @@
 // Shared machinery of the three formulations: the System (evaluation, assembly, solver),
 // scratch vectors sized once, and the kinematic problems that make a state consistent.
 #include <Eigen/Core>
+#include <algorithm>
+#include <limits>
 
 #include "twin/mbs/integrator.hpp"
 #include "twin/mbs/system.hpp"
@@ -43,14 +45,35 @@ class FormulationBase : public Integrator {
   System sys_;
   // The start of a step, kept so that a failed step leaves d as it was.
   void save_start(const Data& d);
-  // Trapezoidal rule in q (ALI3-P, penalty): saves the start of the step, computes the
-  // history terms qhd, qhdd of qd = 2/dt q + qhd, qdd = 4/dt^2 q + qhdd from the state at
-  // t, and moves q to the predictor q + dt qd + dt^2/2 qdd.
+  // Trapezoidal rule in q (ALI3-P, penalty): saves the start of the step and moves q to
+  // the predictor q_n + dt qd_n + dt^2/2 qdd_n. The rates follow from the correction e
+  // the Newton updates add to the predictor:
+  //   qd = qd_n + dt qdd_n + 2/dt e,   qdd = qdd_n + 4/dt^2 e,
+  // which is qd = 2/dt (q - q_n) - qd_n etc. without its cancellation: written with q,
+  // qdd carries 4/dt^2 times the round-off of q (0.02 m/s^2 at dt = 10 us), and the
+  // penalty forces alpha times that.
   void begin_trapezoidal_step(Data& d, double dt);
-  // qd and qdd of the trapezoidal rule at the current q.
+  // qd and qdd of the trapezoidal rule for the current correction.
   void trapezoidal_rates(Data& d, double dt) const {
-    d.qd = 2.0 / dt * d.q + qhd_;
-    d.qdd = 4.0 / (dt * dt) * d.q + qhdd_;
+    d.qd = pred_qd_ + (2.0 / dt) * e_;
+    d.qdd = start_qdd_ + (4.0 / (dt * dt)) * e_;
+  }
+  // Stopping test of the simplified Newton iteration (Hairer & Wanner, Solving ODEs II,
+  // sec. IV.8): with theta = update / previous update, the error left after this update
+  // is about theta / (1 - theta) x update; it must be below the position tolerance
+  // (relative to max(1, |q|)) and, times 4/dt^2, below the acceleration tolerance
+  // (relative to max(1, |qdd|)). The first update, with no theta yet, counts as theta = 1/2.
+  bool converged(double update, double previous, double q_scale, double qdd_scale, double dt) const {
+    const double theta = previous < std::numeric_limits<double>::infinity() ? update / previous : 0.5;
+    if (!(theta < 1.0)) return false;
+    const double left = theta / (1.0 - theta) * update;
+    return left < options_.tolerance * std::max(1.0, q_scale) &&
+           4.0 / (dt * dt) * left < options_.acceleration_tolerance * std::max(1.0, qdd_scale);
+  }
+  // A Newton update of the positions: q += dq, and the correction with it.
+  void correct(Data& d, const Eigen::VectorXd& dq) {
+    d.q += dq;
+    e_ += dq;
   }
   // Restores d to the start of the step and fills rep with why ("what: why in the step
   // from t = ...: N iterations, last update ..."): the caller can shrink the step.
@@ -61,7 +84,7 @@ class FormulationBase : public Integrator {
 
   const char* name_ = "";  // "ALI3-P", "matrix-R", "penalty"
   Eigen::VectorXd start_q_, start_qd_, start_qdd_, start_lambda_, tangent_scratch_;
-  Eigen::VectorXd qhd_, qhdd_;  // trapezoidal history terms of the current step
+  Eigen::VectorXd pred_qd_, e_;  // qd_n + dt qdd_n, and the correction of the predictor
   double mass_scale_;  // mean diagonal of M
   Eigen::VectorXd row_scale_;  // nc: mass_scale / |Phi_q row|^2 at q0
   Eigen::VectorXd alpha_kin_;  // nc: penalty of the kinematic projections

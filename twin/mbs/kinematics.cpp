@@ -14,7 +14,7 @@ FormulationBase::FormulationBase(std::shared_ptr<const Model> m, const Integrato
   mass_scale_ = sys_.mean_mass_diagonal();
   const int n = model_->nq, c = model_->nc;
   r_ = dq_ = w_ = Eigen::VectorXd::Zero(n);
-  start_q_ = start_qd_ = start_qdd_ = tangent_scratch_ = qhd_ = qhdd_ = Eigen::VectorXd::Zero(n);
+  start_q_ = start_qd_ = start_qdd_ = tangent_scratch_ = pred_qd_ = e_ = Eigen::VectorXd::Zero(n);
   start_lambda_ = Eigen::VectorXd::Zero(c);
   sigma_ = Eigen::VectorXd::Zero(c);
   // Row norms of Phi_q at the initial positions, from the element Jacobian blocks.
@@ -47,8 +47,8 @@ void FormulationBase::save_start(const Data& d) {
 
 void FormulationBase::begin_trapezoidal_step(Data& d, double dt) {
   save_start(d);
-  qhd_ = -(2.0 / dt * d.q + d.qd);
-  qhdd_ = -(4.0 / (dt * dt) * d.q + 4.0 / dt * d.qd + d.qdd);
+  pred_qd_ = d.qd + dt * d.qdd;
+  e_.setZero();
   d.q += dt * d.qd + 0.5 * dt * dt * d.qdd;
 }
 

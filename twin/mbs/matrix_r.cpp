@@ -54,7 +54,7 @@ class MatrixR final : public FormulationBase {
     if (nz == 0) throw KinematicsError(model_->where() + ": matrix-R needs at least one degree of freedom");
     R_ = MR_ = Eigen::MatrixXd::Zero(model_->nq, nz);
     T_ = Eigen::MatrixXd::Zero(nz, nz);
-    z_ = zd_ = zdd_ = zhd_ = zhdd_ = f_ = dz_ = Eigen::VectorXd::Zero(nz);
+    z_ = zd_ = zdd_ = zdd_n_ = zpred_d_ = ez_ = f_ = dz_ = Eigen::VectorXd::Zero(nz);
     lu_ = Eigen::PartialPivLU<Eigen::MatrixXd>(nz);
     e_ = Eigen::VectorXd::Zero(model_->nq);
     ready_ = true;
@@ -77,17 +77,20 @@ class MatrixR final : public FormulationBase {
       const int i = z_idx_[static_cast<size_t>(k)];
       z_[k] = d.q[i];
       zd_[k] = d.qd[i];
-      zdd_[k] = d.qdd[i];
+      zdd_n_[k] = d.qdd[i];
     }
-    zhd_ = -(2.0 / dt * z_ + zd_);
-    zhdd_ = -(4.0 / (dt * dt) * z_ + 4.0 / dt * zd_ + zdd_);
-    z_ += dt * zd_ + 0.5 * dt * dt * zdd_;
+    // Trapezoidal rule on z from the predictor, in the correction ez (formulation.hpp:
+    // the same rates without the cancellation of 4/dt^2 z).
+    zpred_d_ = zd_ + dt * zdd_n_;
+    ez_.setZero();
+    z_ += dt * zd_ + 0.5 * dt * dt * zdd_n_;
     d.q += dt * d.qd + 0.5 * dt * dt * d.qdd;  // predictor for the dependent ones too
     const bool tangents = !m.forces.empty();
     factorizations_ = 0;
+    double previous = std::numeric_limits<double>::infinity();
     for (int it = 1; it <= options_.max_iterations; ++it) {
-      zd_ = 2.0 / dt * z_ + zhd_;
-      zdd_ = 4.0 / (dt * dt) * z_ + zhdd_;
+      zd_ = zpred_d_ + (2.0 / dt) * ez_;
+      zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
       if (!positions(d, t1)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
       kinematics(d, t1);
       const EvalContext x = ctx(d, d.q, d.qd, t1);
@@ -101,18 +104,27 @@ class MatrixR final : public FormulationBase {
       T_.noalias() = R_.transpose() * MR_;
       lu_.compute(T_);
       dz_ = lu_.solve(f_);
+      // The update, to first order in the dependent coordinates too: q(z - dz) = q - R dz
+      // leaves the constraints violated by O(dz^2), so the next position problem starts
+      // next to its solution.
       z_ -= dz_;
+      ez_ -= dz_;
+      d.q.noalias() -= R_ * dz_;
       rep.iterations = it;
       rep.residual = dz_.lpNorm<Eigen::Infinity>();
       if (!std::isfinite(rep.residual)) return fail(d, rep, it, "the iteration diverged (not finite)");
-      if (rep.residual < options_.tolerance * std::max(1.0, z_.lpNorm<Eigen::Infinity>()) &&
-          4.0 / (dt * dt) * rep.residual < options_.acceleration_tolerance * std::max(1.0, zdd_.lpNorm<Eigen::Infinity>()))
-        break;
+      if (converged(rep.residual, previous, z_.lpNorm<Eigen::Infinity>(), zdd_.lpNorm<Eigen::Infinity>(), dt)) break;
       if (it == options_.max_iterations) return fail(d, rep, it, "no convergence");
+      previous = rep.residual;
     }
-    // The state of the last iteration stands: positions, velocities and accelerations are
-    // consistent with each other and the constraints; the last update of z (below both
-    // tolerances, in position and in the acceleration it implies) is not applied.
+    // The last update applied to first order: q above, velocities and accelerations with
+    // R and S of the last iterate (their change is O(dz), against O(dz / dt^2) in zdd).
+    zd_ = zpred_d_ + (2.0 / dt) * ez_;
+    zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
+    d.qd.noalias() = R_ * zd_;
+    d.qd += sv_;
+    d.qdd.noalias() = R_ * zdd_;
+    d.qdd += s_;
     d.t = t1;
     rep.factorizations = factorizations_;
     return rep;
@@ -175,9 +187,11 @@ class MatrixR final : public FormulationBase {
       sys_.solve(e_.data(), R_.col(static_cast<Eigen::Index>(k)).data());
     }
     sv_.setZero();
-    c_ = -sys_.phi_t;
-    sys_.jac_transpose_add(c_.data(), sv_.data());
-    sys_.solve(sv_.data(), sv_.data());
+    if (sys_.rheonomic()) {
+      c_ = -sys_.phi_t;
+      sys_.jac_transpose_add(c_.data(), sv_.data());
+      sys_.solve(sv_.data(), sv_.data());
+    }
     d.qd.noalias() = R_ * zd_;
     d.qd += sv_;
     const EvalContext x1 = ctx(d, d.q, d.qd, t);
@@ -196,7 +210,8 @@ class MatrixR final : public FormulationBase {
   std::vector<int> z_idx_;
   Eigen::MatrixXd R_, MR_, T_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
-  Eigen::VectorXd z_, zd_, zdd_, zhd_, zhdd_, f_, dz_, e_;
+  Eigen::VectorXd z_, zd_, zdd_, f_, dz_, e_;
+  Eigen::VectorXd zdd_n_, zpred_d_, ez_;  // zdd at t_n, zd_n + dt zdd_n, correction of the predictor
   Eigen::VectorXd s_, sv_, c_;
 };
 

@@ -3,6 +3,7 @@
 //   M qdd + Phi_q^T alpha (Phidd + 2 xi omega Phid + omega^2 Phi) = Q,
 // integrated with the trapezoidal rule and Newton-Raphson. Tangent:
 //   M + dt/2 C + dt^2/4 K + (1 + dt xi omega + dt^2 omega^2 / 4) Phi_q^T alpha Phi_q.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -17,15 +18,25 @@ class Penalty final : public FormulationBase {
   Penalty(std::shared_ptr<const Model> m, const IntegratorOptions& o) : FormulationBase(std::move(m), o) {
     name_ = "penalty";
     v_ = Eigen::VectorXd::Zero(model_->nc);
-    // alpha |Phi_q row|^2 = 1e8 M. Larger is not better: the constraint forces are alpha
-    // times the round-off of 4/dt^2 q, and on the five-bar at dt = 0.1 ms the gap to
-    // ALI3-P after 1 s grew from 3e-6 (1e8) to 1e-5 (1e9) and 9e-5 (1e10).
-    fill_alpha(1e8, alpha_);
+    alpha_ = Eigen::VectorXd::Zero(model_->nc);  // sized here: step() must not allocate
   }
+
+  // alpha |Phi_q row|^2 = f M with f = 1e8 at dt >= 1 ms, growing as 1 ms / dt up to 1e9
+  // at dt <= 0.1 ms. The violation, and the gap to the other formulations, fall as 1/f:
+  // on the five-bar after 1 s the gap to ALI3-P for f = 1e8 / 1e9 / 1e10 is 2.7 / 2.4 /
+  // 4.1e-6 at dt = 0.1 ms, 1.0 / 0.64 / 0.62e-6 at 20 us, 1.3 / 0.92 / 0.88e-6 at 10 us
+  // (above 1e9 the constraint forces grow as alpha times the round-off in qdd). At long
+  // steps a large f diverges: a free body with a massless angle coordinate at dt = 10 ms
+  // runs with f = 2e8 and fails its first step with 4e8.
+  static double penalty_factor(double dt) { return 1e8 * std::clamp(1e-3 / dt, 1.0, 10.0); }
 
   StepReport step(Data& d, double dt) override {
     const Model& m = *model_;
     StepReport rep;
+    if (dt != alpha_dt_) {
+      fill_alpha(penalty_factor(dt), alpha_);
+      alpha_dt_ = dt;
+    }
     const Eigen::VectorXd& alpha = alpha_;
     const double xi = options_.penalty_xi, om = options_.penalty_omega;
     const double h2 = dt * dt / 4.0;
@@ -60,10 +71,12 @@ class Penalty final : public FormulationBase {
         ++rep.factorizations;
       }
       sys_.solve(r_.data(), dq_.data());
-      d.q += dq_;
+      correct(d, dq_);
       rep.iterations = it;
       rep.residual = dq_.lpNorm<Eigen::Infinity>();
       if (!std::isfinite(rep.residual)) return fail(d, rep, it, "the iteration diverged (not finite)");
+      // On the update itself, not on the error estimate of converged(): the penalty
+      // forces amplify what is left (the free body's spin drifted 2.6e-6 rad/s in 1 s).
       if (rep.residual < tol && 4.0 / (dt * dt) * rep.residual < acc_tol) break;
       if (it == options_.max_iterations) return fail(d, rep, it, "no convergence");
       refactor = options_.full_newton || rep.residual > 0.2 * previous;
@@ -76,7 +89,8 @@ class Penalty final : public FormulationBase {
 
  private:
   Eigen::VectorXd v_;
-  Eigen::VectorXd alpha_;  // per row
+  Eigen::VectorXd alpha_;  // per row, for alpha_dt_
+  double alpha_dt_ = -1.0;
 };
 
 }  // namespace
