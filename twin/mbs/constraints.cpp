@@ -31,7 +31,37 @@ void LinearConstraint::jdot_qd(const EvalContext& /*x*/, double* out) const {
 }
 
 // ---- a . b = value ------------------------------------------------------------------
+DotConstraint::DotConstraint(LocalExpr a, LocalExpr b, double value, bool same)
+    : a_(std::move(a)), b_(std::move(b)), value_(value), same_(same) {
+  if (same_ && a_.terms.size() == 2 && a_.terms[0].scalar && a_.terms[1].scalar) {
+    bar_ = true;
+    col0_ = a_.terms[0].col;
+    col1_ = a_.terms[1].col;
+    coord0_ = a_.terms[0].coord;
+    coord1_ = a_.terms[1].coord;
+    s0_ = a_.terms[0].s;
+    s1_ = a_.terms[1].s;
+  }
+}
+
 void DotConstraint::evaluate(const EvalContext& x, double* phi, double* jac) const {
+  if (bar_) {
+    const int dim = a_.dim;
+    const double* p0 = x.q + coord0_;
+    const double* p1 = x.q + coord1_;
+    double v[3], sq = 0.0;
+    for (int j = 0; j < dim; ++j) {
+      v[j] = a_.constant[j] + s0_ * p0[j] + s1_ * p1[j];
+      sq += v[j] * v[j];
+    }
+    phi[0] = sq - value_;
+    if (!jac) return;
+    for (int j = 0; j < dim; ++j) {
+      jac[col0_ + j] += 2.0 * s0_ * v[j];
+      jac[col1_ + j] += 2.0 * s1_ * v[j];
+    }
+    return;
+  }
   const Vec3 a = a_.value(x.q);
   const Vec3 b = same_ ? a : b_.value(x.q);
   phi[0] = a.dot(b) - value_;
@@ -45,6 +75,17 @@ void DotConstraint::evaluate(const EvalContext& x, double* phi, double* jac) con
 }
 
 void DotConstraint::jdot_qd(const EvalContext& x, double* out) const {
+  if (bar_) {
+    const double* v0 = x.qd + coord0_;
+    const double* v1 = x.qd + coord1_;
+    double sq = 0.0;
+    for (int j = 0; j < a_.dim; ++j) {
+      const double v = s0_ * v0[j] + s1_ * v1[j];
+      sq += v * v;
+    }
+    out[0] = 2.0 * sq;
+    return;
+  }
   const Vec3 ad = a_.rate(x.qd);
   out[0] = 2.0 * ad.dot(same_ ? ad : b_.rate(x.qd));
 }

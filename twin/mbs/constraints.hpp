@@ -25,8 +25,7 @@ class LinearConstraint final : public Constraint {
 // a . b = value (1 row): constant distances, unit length, constant angles, perpendicularity.
 class DotConstraint final : public Constraint {
  public:
-  DotConstraint(LocalExpr a, LocalExpr b, double value, bool same)
-      : a_(std::move(a)), b_(std::move(b)), value_(value), same_(same) {}
+  DotConstraint(LocalExpr a, LocalExpr b, double value, bool same);
   int rows() const override { return 1; }
   void evaluate(const EvalContext& x, double* phi, double* jac) const override;
   void jdot_qd(const EvalContext& x, double* out) const override;
@@ -35,6 +34,11 @@ class DotConstraint final : public Constraint {
   LocalExpr a_, b_;
   double value_;
   bool same_;  // a and b are the same expression (|a|^2 = value)
+  // |s0 x0 + s1 x1 + c|^2 = value, the length of a bar (most rows of most models): done
+  // without the expression machinery (a third of the cost of a step was there).
+  bool bar_ = false;
+  int col0_ = 0, col1_ = 0, coord0_ = 0, coord1_ = 0;
+  double s0_ = 0.0, s1_ = 0.0;
 };
 
 // a x b = 0: planar 1 row (z component), spatial 3 rows (rank 2; harmless redundancy).

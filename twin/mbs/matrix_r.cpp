@@ -6,7 +6,8 @@
 // R^T (M + dt/2 C + dt^2/4 K) R). Each iteration solves the position problem
 // Phi(q) = 0 with B q = z, by Gauss-Newton on G = Phi_q^T Phi_q + B^T B, which also
 // yields R = G^-1 B^T and S without forming [Phi_q; B] (redundant constraints are fine).
-#include <Eigen/Dense>
+#include <Eigen/Core>
+#include <Eigen/QR>  // choose_independent
 #include <cmath>
 #include <limits>
 
@@ -38,6 +39,37 @@ std::vector<int> choose_independent(const Model& m, System& sys, const Data& d) 
   return z;
 }
 
+// Solves A x = b in place (A destroyed, b becomes x) by Gaussian elimination with partial
+// pivoting: for the few independent coordinates Eigen's blocked LU costs ~1500
+// instructions on a 2 x 2 matrix. (The tangent R^T (M + dt/2 C + dt^2/4 K) R need not be
+// definite when K is not.)
+bool solve_small(Eigen::MatrixXd& A, Eigen::VectorXd& b) {
+  const Eigen::Index n = A.rows();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Index p = k;
+    for (Eigen::Index i = k + 1; i < n; ++i)
+      if (std::abs(A(i, k)) > std::abs(A(p, k))) p = i;
+    if (!(std::abs(A(p, k)) > 0.0)) return false;
+    if (p != k) {
+      A.row(k).swap(A.row(p));
+      std::swap(b[k], b[p]);
+    }
+    const double inv = 1.0 / A(k, k);
+    for (Eigen::Index i = k + 1; i < n; ++i) {
+      const double l = A(i, k) * inv;
+      if (l == 0.0) continue;
+      for (Eigen::Index j = k + 1; j < n; ++j) A(i, j) -= l * A(k, j);
+      b[i] -= l * b[k];
+    }
+  }
+  for (Eigen::Index k = n - 1; k >= 0; --k) {
+    double s = b[k];
+    for (Eigen::Index j = k + 1; j < n; ++j) s -= A(k, j) * b[j];
+    b[k] = s / A(k, k);
+  }
+  return std::isfinite(b.squaredNorm());
+}
+
 class MatrixR final : public FormulationBase {
  public:
   MatrixR(std::shared_ptr<const Model> m, const IntegratorOptions& o) : FormulationBase(std::move(m), o) {
@@ -55,7 +87,6 @@ class MatrixR final : public FormulationBase {
     R_ = MR_ = Eigen::MatrixXd::Zero(model_->nq, nz);
     T_ = Eigen::MatrixXd::Zero(nz, nz);
     z_ = zd_ = zdd_ = zdd_n_ = zpred_d_ = ez_ = f_ = dz_ = Eigen::VectorXd::Zero(nz);
-    lu_ = Eigen::PartialPivLU<Eigen::MatrixXd>(nz);
     e_ = Eigen::VectorXd::Zero(model_->nq);
     ready_ = true;
   }
@@ -91,29 +122,33 @@ class MatrixR final : public FormulationBase {
     for (int it = 1; it <= options_.max_iterations; ++it) {
       zd_ = zpred_d_ + (2.0 / dt) * ez_;
       zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
-      if (!positions(d, t1)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
+      // The first iteration starts from the predictor and only needs a direction; the
+      // ones after it start next to the solution (q - R dz) and must end exact.
+      if (!positions(d, t1, it > 1)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
       kinematics(d, t1);
       const EvalContext x = ctx(d, d.q, d.qd, t1);
       sys_.eval_forces(x, tangents);
       // f = dt^2/4 R^T (M qdd - Q)
       r_ = -sys_.Q;
       sys_.mass_add(d.qdd.data(), r_.data());
-      f_.noalias() = h2 * (R_.transpose() * r_);
+      // (lazyProduct: coefficient loops; the general product kernels cost more than the
+      // flops at these sizes.)
+      f_.noalias() = h2 * R_.transpose().lazyProduct(r_);
       // T = R^T (M + dt/2 C + dt^2/4 K) R
       for (int k = 0; k < nz; ++k) tangent_times(R_.col(k).data(), dt, MR_.col(k).data());
-      T_.noalias() = R_.transpose() * MR_;
-      lu_.compute(T_);
-      dz_ = lu_.solve(f_);
+      T_.noalias() = R_.transpose().lazyProduct(MR_);
+      dz_ = f_;
+      if (!solve_small(T_, dz_)) return fail(d, rep, it, "the tangent in the independent coordinates is singular");
       // The update, to first order in the dependent coordinates too: q(z - dz) = q - R dz
       // leaves the constraints violated by O(dz^2), so the next position problem starts
       // next to its solution.
       z_ -= dz_;
       ez_ -= dz_;
-      d.q.noalias() -= R_ * dz_;
+      d.q.noalias() -= R_.lazyProduct(dz_);
       rep.iterations = it;
       rep.residual = dz_.lpNorm<Eigen::Infinity>();
       if (!std::isfinite(rep.residual)) return fail(d, rep, it, "the iteration diverged (not finite)");
-      if (converged(rep.residual, previous, z_.lpNorm<Eigen::Infinity>(), zdd_.lpNorm<Eigen::Infinity>(), dt)) break;
+      if (it > 1 && converged(rep.residual, previous, z_.lpNorm<Eigen::Infinity>(), zdd_.lpNorm<Eigen::Infinity>(), dt)) break;
       if (it == options_.max_iterations) return fail(d, rep, it, "no convergence");
       previous = rep.residual;
     }
@@ -121,55 +156,63 @@ class MatrixR final : public FormulationBase {
     // R and S of the last iterate (their change is O(dz), against O(dz / dt^2) in zdd).
     zd_ = zpred_d_ + (2.0 / dt) * ez_;
     zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
-    d.qd.noalias() = R_ * zd_;
+    d.qd.noalias() = R_.lazyProduct(zd_);
     d.qd += sv_;
-    d.qdd.noalias() = R_ * zdd_;
+    d.qdd.noalias() = R_.lazyProduct(zdd_);
     d.qdd += s_;
+    // R of the last iterate leaves Phi_q qd + Phi_t at ~ update x |qd| at the updated
+    // positions (up to 1e-7 on the five-bar at 2 ms: the stopping test accepts updates up
+    // to tolerance / theta). Where that estimate exceeds 1e-13, one least-squares velocity
+    // correction with the factorized G takes it to round-off, keeping zd.
+    if (rep.residual * d.qd.lpNorm<Eigen::Infinity>() > 1e-13) {
+      const EvalContext xf = ctx(d, d.q, d.qd, t1);
+      sys_.eval_constraints(xf, true);
+      sys_.jac_times(d.qd.data(), c_.data());
+      c_ = -(c_ + sys_.phi_t);
+      e_.setZero();
+      sys_.jac_transpose_add(c_.data(), e_.data());
+      sys_.solve(e_.data(), e_.data());
+      d.qd += e_;
+    }
     d.t = t1;
     rep.factorizations = factorizations_;
     return rep;
   }
 
  private:
-  // Phi(q, t) = 0 with q[z] = z, by Gauss-Newton on G = Phi_q^T Phi_q + B^T B. The
-  // iterations reuse the last factorization of G (from the previous call: a nearby
-  // configuration) while Phi shrinks fast; G is factorized afresh at the solution, where
-  // kinematics() needs it exactly (R = G^-1 B^T).
-  bool positions(Data& d, double t) {
+  // Phi(q, t) = 0 with q[z] = z, by Gauss-Newton on G = Phi_q^T Phi_q + B^T B factorized
+  // at the starting point (the Jacobian kept from there: the iterations evaluate Phi
+  // only). With `exact`, G and Phi_q are taken again at the solution when the iterations
+  // moved q, because kinematics() then needs them exactly (R = G^-1 B^T); without, the
+  // Newton iteration on z only needs a direction, and R at the start is 1e-8 close.
+  bool positions(Data& d, double t, bool exact) {
     for (size_t k = 0; k < z_idx_.size(); ++k) d.q[z_idx_[k]] = z_[static_cast<Eigen::Index>(k)];
-    bool refactor = !g_valid_;
-    double previous = std::numeric_limits<double>::infinity();
     int failed = -1;
+    const EvalContext x = ctx(d, d.q, d.qd, t);
+    sys_.eval_constraints(x, true);
+    factor_g();
+    ++factorizations_;
+    if (!sys_.factorize(&failed)) return false;
+    const double threshold = 1e-13 * std::max(1.0, d.q.lpNorm<Eigen::Infinity>());
+    bool moved = false;
     for (int it = 0;; ++it) {
-      const EvalContext x = ctx(d, d.q, d.qd, t);
-      sys_.eval_constraints(x, true);
       const double viol = sys_.phi.size() ? sys_.phi.lpNorm<Eigen::Infinity>() : 0.0;
-      if (viol < 1e-13 * std::max(1.0, d.q.lpNorm<Eigen::Infinity>())) break;
-      if (it == 40 || !d.q.allFinite()) {
-        g_valid_ = false;
-        return false;
-      }
-      if (refactor || viol > 0.25 * previous) {
-        factor_g();
-        if (!sys_.factorize(&failed)) {
-          g_valid_ = false;
-          return false;
-        }
-        ++factorizations_;
-      }
-      refactor = false;
-      previous = viol;
+      if (viol < threshold) break;
+      if (it == 40 || !std::isfinite(viol)) return false;  // (a NaN in q shows in Phi)
       r_.setZero();
       sys_.jac_transpose_add(sys_.phi.data(), r_.data());
       r_ = -r_;
       sys_.solve(r_.data(), dq_.data());
       d.q += dq_;
       for (size_t k = 0; k < z_idx_.size(); ++k) d.q[z_idx_[k]] = z_[static_cast<Eigen::Index>(k)];
+      sys_.eval_constraints(ctx(d, d.q, d.qd, t), false);
+      moved = true;
     }
-    factor_g();  // Phi_q at the solution, from the last evaluation
+    if (!exact || !moved) return true;
+    sys_.eval_constraints(ctx(d, d.q, d.qd, t), true);
+    factor_g();
     ++factorizations_;
-    g_valid_ = sys_.factorize(&failed);
-    return g_valid_;
+    return sys_.factorize(&failed);
   }
 
   void factor_g() {
@@ -192,7 +235,7 @@ class MatrixR final : public FormulationBase {
       sys_.jac_transpose_add(c_.data(), sv_.data());
       sys_.solve(sv_.data(), sv_.data());
     }
-    d.qd.noalias() = R_ * zd_;
+    d.qd.noalias() = R_.lazyProduct(zd_);
     d.qd += sv_;
     const EvalContext x1 = ctx(d, d.q, d.qd, t);
     sys_.eval_jdot(x1);
@@ -200,16 +243,14 @@ class MatrixR final : public FormulationBase {
     c_ = -(sys_.jdot + sys_.phi_tt);
     sys_.jac_transpose_add(c_.data(), s_.data());
     sys_.solve(s_.data(), s_.data());
-    d.qdd.noalias() = R_ * zdd_;
+    d.qdd.noalias() = R_.lazyProduct(zdd_);
     d.qdd += s_;
   }
 
   bool ready_ = false;
-  bool g_valid_ = false;  // the solver holds G of a nearby configuration
   int factorizations_ = 0;
   std::vector<int> z_idx_;
   Eigen::MatrixXd R_, MR_, T_;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
   Eigen::VectorXd z_, zd_, zdd_, f_, dz_, e_;
   Eigen::VectorXd zdd_n_, zpred_d_, ez_;  // zdd at t_n, zd_n + dt zdd_n, correction of the predictor
   Eigen::VectorXd s_, sv_, c_;
