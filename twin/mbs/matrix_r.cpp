@@ -6,6 +6,10 @@
 // R^T (M + dt/2 C + dt^2/4 K) R). Each iteration solves the position problem
 // Phi(q) = 0 with B q = z, by Gauss-Newton on G = Phi_q^T Phi_q + B^T B, which also
 // yields R = G^-1 B^T and S without forming [Phi_q; B] (redundant constraints are fine).
+// The first iteration only needs a direction; each update moves the dependent
+// coordinates too (q - R dz), so the later position problems start at their solution;
+// the iteration stops on the simplified-Newton estimate of the error left
+// (FormulationBase::converged) and its last update is applied, to first order.
 #include <Eigen/Core>
 #include <Eigen/QR>  // choose_independent
 #include <cmath>
@@ -85,7 +89,7 @@ class MatrixR final : public FormulationBase {
     const int nz = static_cast<int>(z_idx_.size());
     if (nz == 0) throw KinematicsError(model_->where() + ": matrix-R needs at least one degree of freedom");
     R_ = MR_ = Eigen::MatrixXd::Zero(model_->nq, nz);
-    T_ = Eigen::MatrixXd::Zero(nz, nz);
+    T_ = T1_ = Eigen::MatrixXd::Zero(nz, nz);
     z_ = zd_ = zdd_ = zdd_n_ = zpred_d_ = ez_ = f_ = dz_ = Eigen::VectorXd::Zero(nz);
     e_ = Eigen::VectorXd::Zero(model_->nq);
     ready_ = true;
@@ -127,16 +131,20 @@ class MatrixR final : public FormulationBase {
       if (!positions(d, t1, it > 1)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
       kinematics(d, t1);
       const EvalContext x = ctx(d, d.q, d.qd, t1);
-      sys_.eval_forces(x, tangents);
+      sys_.eval_forces(x, tangents && it == 1);
       // f = dt^2/4 R^T (M qdd - Q)
       r_ = -sys_.Q;
       sys_.mass_add(d.qdd.data(), r_.data());
       // (lazyProduct: coefficient loops; the general product kernels cost more than the
       // flops at these sizes.)
       f_.noalias() = h2 * R_.transpose().lazyProduct(r_);
-      // T = R^T (M + dt/2 C + dt^2/4 K) R
-      for (int k = 0; k < nz; ++k) tangent_times(R_.col(k).data(), dt, MR_.col(k).data());
-      T_.noalias() = R_.transpose().lazyProduct(MR_);
+      // T = R^T (M + dt/2 C + dt^2/4 K) R, at the first iteration: the later ones move z
+      // by O(update), and T with it (modified Newton; the ratio of updates stays ~1e-3).
+      if (it == 1) {
+        for (int k = 0; k < nz; ++k) tangent_times(R_.col(k).data(), dt, MR_.col(k).data());
+        T1_.noalias() = R_.transpose().lazyProduct(MR_);
+      }
+      T_ = T1_;
       dz_ = f_;
       if (!solve_small(T_, dz_)) return fail(d, rep, it, "the tangent in the independent coordinates is singular");
       // The update, to first order in the dependent coordinates too: q(z - dz) = q - R dz
@@ -250,7 +258,7 @@ class MatrixR final : public FormulationBase {
   bool ready_ = false;
   int factorizations_ = 0;
   std::vector<int> z_idx_;
-  Eigen::MatrixXd R_, MR_, T_;
+  Eigen::MatrixXd R_, MR_, T_, T1_;
   Eigen::VectorXd z_, zd_, zdd_, f_, dz_, e_;
   Eigen::VectorXd zdd_n_, zpred_d_, ez_;  // zdd at t_n, zd_n + dt zdd_n, correction of the predictor
   Eigen::VectorXd s_, sv_, c_;
