@@ -33,14 +33,17 @@ void LinearConstraint::jdot_qd(const EvalContext& /*x*/, double* out) const {
 // ---- a . b = value ------------------------------------------------------------------
 DotConstraint::DotConstraint(LocalExpr a, LocalExpr b, double value, bool same)
     : a_(std::move(a)), b_(std::move(b)), value_(value), same_(same) {
-  if (same_ && a_.terms.size() == 2 && a_.terms[0].scalar && a_.terms[1].scalar) {
+  // A bar between two moving points (two terms) or from a fixed one (one term: the
+  // second is then a zero-weight copy of the first).
+  const auto& t = a_.terms;
+  if (same_ && (t.size() == 1 || t.size() == 2) && t.front().scalar && t.back().scalar) {
     bar_ = true;
-    col0_ = a_.terms[0].col;
-    col1_ = a_.terms[1].col;
-    coord0_ = a_.terms[0].coord;
-    coord1_ = a_.terms[1].coord;
-    s0_ = a_.terms[0].s;
-    s1_ = a_.terms[1].s;
+    col0_ = t.front().col;
+    coord0_ = t.front().coord;
+    s0_ = t.front().s;
+    col1_ = t.back().col;
+    coord1_ = t.back().coord;
+    s1_ = t.size() == 2 ? t.back().s : 0.0;
   }
 }
 

@@ -15,7 +15,7 @@ namespace {
 // positive definiteness was lost, and must not allocate.
 class DenseSolver final : public SymmetricSolver {
  public:
-  explicit DenseSolver(int n) : n_(n), a_(static_cast<size_t>(n) * n, 0.0), l_(a_.size(), 0.0), lt_(a_.size(), 0.0) {}
+  explicit DenseSolver(int n) : n_(n), a_(static_cast<size_t>(n) * n, 0.0), l_(a_.size(), 0.0) {}
   double* values() override { return a_.data(); }
   std::string name() const override { return "dense"; }
   bool factorize(int* failed) override {
@@ -41,10 +41,6 @@ class DenseSolver final : public SymmetricSolver {
       li[i] = std::sqrt(d);
       inv_diag_[static_cast<size_t>(i)] = 1.0 / li[i];
     }
-    // L^T row-major too: both sweeps of solve() are then inner products over contiguous
-    // rows (the column-update form ran at ~12 instructions per multiply-add at n = 8).
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j <= i; ++j) lt_[static_cast<size_t>(j) * n + i] = l_[static_cast<size_t>(i) * n + j];
     return true;
   }
   void solve(const double* b, double* x) override {
@@ -56,17 +52,17 @@ class DenseSolver final : public SymmetricSolver {
       for (int k = 0; k < i; ++k) s -= li[k] * x[k];
       x[i] = s * inv_diag_[static_cast<size_t>(i)];
     }
-    for (int i = n - 1; i >= 0; --i) {  // L^T x = y, as inner products over rows of L^T
-      const double* ui = lt_.data() + static_cast<size_t>(i) * n;
-      double s = x[i];
-      for (int k = i + 1; k < n; ++k) s -= ui[k] * x[k];
-      x[i] = s * inv_diag_[static_cast<size_t>(i)];
+    double* __restrict xr = x;  // (L and x never overlap: lets the column update vectorize)
+    for (int i = n - 1; i >= 0; --i) {  // L^T x = y, column by column of L^T
+      const double xi = xr[i] *= inv_diag_[static_cast<size_t>(i)];
+      const double* __restrict li = l_.data() + static_cast<size_t>(i) * n;
+      for (int k = 0; k < i; ++k) xr[k] -= li[k] * xi;
     }
   }
 
  private:
   int n_;
-  std::vector<double> a_, l_, lt_, inv_diag_ = std::vector<double>(static_cast<size_t>(n_), 0.0);
+  std::vector<double> a_, l_, inv_diag_ = std::vector<double>(static_cast<size_t>(n_), 0.0);
 };
 
 // The caller's pattern under CHOLMOD's fill-reducing ordering (AMD), computed once: the
