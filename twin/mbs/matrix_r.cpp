@@ -177,9 +177,7 @@ class MatrixR final : public FormulationBase {
       sys_.eval_constraints(xf, true);
       sys_.jac_times(d.qd.data(), c_.data());
       c_ = -(c_ + sys_.phi_t);
-      e_.setZero();
-      sys_.jac_transpose_add(c_.data(), e_.data());
-      sys_.solve(e_.data(), e_.data());
+      least_squares(c_, e_);
       d.qd += e_;
     }
     d.t = t1;
@@ -207,11 +205,8 @@ class MatrixR final : public FormulationBase {
       const double viol = sys_.phi.size() ? sys_.phi.lpNorm<Eigen::Infinity>() : 0.0;
       if (viol < threshold) break;
       if (it == 40 || !std::isfinite(viol)) return false;  // (a NaN in q shows in Phi)
-      r_.setZero();
-      sys_.jac_transpose_add(sys_.phi.data(), r_.data());
-      r_ = -r_;
-      sys_.solve(r_.data(), dq_.data());
-      d.q += dq_;
+      least_squares(sys_.phi, dq_);  // (the update is minus it: signs are exact)
+      d.q -= dq_;
       for (size_t k = 0; k < z_idx_.size(); ++k) d.q[z_idx_[k]] = z_[static_cast<Eigen::Index>(k)];
       sys_.eval_constraints(ctx(d, d.q, d.qd, t), false);
       moved = true;
@@ -221,6 +216,14 @@ class MatrixR final : public FormulationBase {
     factor_g();
     ++factorizations_;
     return sys_.factorize(&failed);
+  }
+
+  // out = G^-1 Phi_q^T c with the factorized G: the least-squares x with Phi_q x = c and
+  // B x = 0 (the Gauss-Newton step, and the velocity and acceleration terms).
+  void least_squares(const Eigen::VectorXd& c, Eigen::VectorXd& out) {
+    out.setZero();
+    sys_.jac_transpose_add(c.data(), out.data());
+    sys_.solve(out.data(), out.data());
   }
 
   void factor_g() {
@@ -240,17 +243,14 @@ class MatrixR final : public FormulationBase {
     sv_.setZero();
     if (sys_.rheonomic()) {
       c_ = -sys_.phi_t;
-      sys_.jac_transpose_add(c_.data(), sv_.data());
-      sys_.solve(sv_.data(), sv_.data());
+      least_squares(c_, sv_);
     }
     d.qd.noalias() = R_.lazyProduct(zd_);
     d.qd += sv_;
     const EvalContext x1 = ctx(d, d.q, d.qd, t);
     sys_.eval_jdot(x1);
-    s_.setZero();
     c_ = -(sys_.jdot + sys_.phi_tt);
-    sys_.jac_transpose_add(c_.data(), s_.data());
-    sys_.solve(s_.data(), s_.data());
+    least_squares(c_, s_);
     d.qdd.noalias() = R_.lazyProduct(zdd_);
     d.qdd += s_;
   }
