@@ -13,7 +13,9 @@ packages=(
   # data plane
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   # model library
-  libeigen3-dev libsuitesparse-dev
+  libeigen3-dev libsuitesparse-dev libboost-math-dev
+  # report figures (PNG and SVG)
+  libcairo2-dev
   # file formats and command line
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
   libmatio-dev libzstd-dev liblz4-dev zlib1g-dev

@@ -23,3 +23,25 @@ if(twin_models_sources)
   add_library(twin_models ${twin_models_sources})
   target_link_libraries(twin_models PUBLIC twin_mbs PRIVATE yaml-cpp)
 endif()
+
+# twin/metrics: ISO 2631-1 frequency weightings and comfort metrics, pre-processing,
+# model-validation metrics. Depends on Eigen only (its unsupported FFT module, KISS FFT
+# backend) and Boost.Math for the Student-t quantiles.
+find_package(Boost 1.74 REQUIRED)
+file(GLOB twin_metrics_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/metrics/*.cpp)
+if(twin_metrics_sources)
+  add_library(twin_metrics ${twin_metrics_sources})
+  target_include_directories(twin_metrics PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(twin_metrics PUBLIC Eigen3::Eigen PRIVATE Boost::headers)
+  target_compile_options(twin_metrics PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+endif()
+
+# twin/plot: report figures (time series, spectra, bands) as PNG or SVG through cairo,
+# for twinctl comfort / validate and, later, the discrepancy report.
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+file(GLOB twin_plot_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plot/*.cpp)
+if(twin_plot_sources)
+  add_library(twin_plot ${twin_plot_sources})
+  target_include_directories(twin_plot PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(twin_plot PRIVATE PkgConfig::CAIRO)
+endif()

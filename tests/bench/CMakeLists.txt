@@ -8,6 +8,8 @@
 #                          MCAP writer (when benchmark::benchmark is found)
 #   bench_mbs              Google Benchmark: multibody step cost and real-time factor
 #                          (five-bar, Andrews, N-four-bar N = 10/40/160; ALI3-P, matrix-R, penalty)
+#   bench_metrics          Google Benchmark: ISO 2631-1 weighting and reduction of
+#                          9 channels at 25.6 kHz (real-time factor)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(make_highrate_session make_highrate_session.cpp)
@@ -34,7 +36,12 @@ if(benchmark_FOUND AND TARGET twin_models)
   target_compile_definitions(bench_mbs PRIVATE TWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-foreach(t bench_mbs make_highrate_session dds_latency proto_async_record bench_serialization)
+if(benchmark_FOUND AND TARGET twin_metrics AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_metrics.cpp)
+  add_executable(bench_metrics bench_metrics.cpp)
+  target_link_libraries(bench_metrics PRIVATE twin_metrics benchmark::benchmark)
+endif()
+
+foreach(t bench_mbs bench_metrics make_highrate_session dds_latency proto_async_record bench_serialization)
   if(TARGET ${t})
     set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   endif()
