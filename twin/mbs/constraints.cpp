@@ -130,8 +130,8 @@ void CrossConstraint::jdot_qd(const EvalContext& x, double* out) const {
 // T = (a x b) . n and D = a . b; Phi = T cos(theta) - D sin(theta).
 void AngleConstraint::evaluate(const EvalContext& x, double* phi, double* jac) const {
   const Vec3 a = a_.value(x.q), b = b_.value(x.q);
-  const double th = x.q[theta_coord_];
-  const double c = std::cos(th), s = std::sin(th);
+  double c, s;
+  x.cos_sin(theta_coord_, c, s);
   const double D = a.dot(b);
   double T;
   if (n_) {
@@ -157,8 +157,9 @@ void AngleConstraint::jdot_qd(const EvalContext& x, double* out) const {
   // Phi'' minus its terms in second derivatives (those are Phi_q qdd).
   const Vec3 a = a_.value(x.q), b = b_.value(x.q);
   const Vec3 ad = a_.rate(x.qd), bd = b_.rate(x.qd);
-  const double th = x.q[theta_coord_], thd = x.qd[theta_coord_];
-  const double c = std::cos(th), s = std::sin(th);
+  const double thd = x.qd[theta_coord_];
+  double c, s;
+  x.cos_sin(theta_coord_, c, s);
   const double D = a.dot(b), Dd = ad.dot(b) + a.dot(bd), D2 = 2.0 * ad.dot(bd);
   double T, Td, T2;
   if (n_) {

@@ -3,11 +3,21 @@
 // touches a few coordinates (its dofs, in local column order) and writes small dense
 // blocks over them; the assembler scatters the blocks into the sparse system matrices
 // through maps computed once per model, so a step never allocates.
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 namespace twin::mbs {
+
+// cos and sin of an angle coordinate, kept with the value they belong to: in matrix-R the
+// independent angles stay fixed through the position iterations and the velocity and
+// acceleration problems, which evaluate them again and again.
+struct TrigCache {
+  double angle = std::numeric_limits<double>::quiet_NaN();
+  double c = 1.0, s = 0.0;
+};
 
 // What an element sees when it is evaluated. Pointers index the global q (size nq).
 struct EvalContext {
@@ -19,6 +29,25 @@ struct EvalContext {
   const double* input_value = nullptr;
   const double* input_rate = nullptr;
   const double* input_accel = nullptr;
+  // Per coordinate, owned by the System that made the context (never shared between
+  // threads); may be null.
+  TrigCache* trig = nullptr;
+  // cos and sin of coordinate i.
+  void cos_sin(int i, double& c, double& s) const {
+    const double th = q[i];
+    if (!trig) {
+      c = std::cos(th);
+      s = std::sin(th);
+      return;
+    }
+    TrigCache& k = trig[i];
+    if (k.angle != th) {
+      k.angle = th;
+      ::sincos(th, &k.s, &k.c);  // (glibc: one call for both)
+    }
+    c = k.c;
+    s = k.s;
+  }
 };
 
 class Element {

@@ -3,6 +3,7 @@
 // scratch vectors sized once, and the kinematic problems that make a state consistent.
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "twin/mbs/integrator.hpp"
@@ -66,7 +67,55 @@ class FormulationBase : public Integrator {
   bool converged(double update, double previous, double q_scale, double qdd_scale, double dt) const {
     const double theta = previous < std::numeric_limits<double>::infinity() ? update / previous : 0.5;
     if (!(theta < 1.0)) return false;
-    const double left = theta / (1.0 - theta) * update;
+    return below_tolerance(theta / (1.0 - theta) * update, q_scale, qdd_scale, dt);
+  }
+  // What the last accepted step leaves for the next one, when the next one starts from
+  // the state it left (an observer that corrects d between steps breaks the chain, and
+  // the next step starts without history):
+  //  - the predictor takes qdd as extrapolated from the last two steps,
+  //    qdd_pred = qdd_n + dt/dt_prev (qdd_n - qdd_{n-1}), through the correction
+  //    e = dt^2/4 (qdd_pred - qdd_n) (the same trapezoidal rule, a closer start: the first
+  //    Newton update falls from O(dt^2 dqdd) to O(dt^3));
+  //  - the contraction eta = theta / (1 - theta) of the last step's iteration, raised to
+  //    the power 0.8 at every step so that it drifts towards 1 until an iteration
+  //    measures it again: with it the first update can pass the stopping test
+  //    (Hairer & Wanner's RADAU5 does the same with FACCON).
+  // history_weight() is dt / dt_prev when d is the state the last step left, else 0.
+  double history_weight(const Data& d, double dt) {
+    const bool chained = history_ && d.t == end_t_ && d.q == end_q_ && d.qd == end_qd_;
+    if (!chained) {
+      history_ = false;
+      eta_ = -1.0;
+      return 0.0;
+    }
+    eta_ = eta_ > 0.0 ? std::pow(std::max(eta_, 1e-16), 0.8) : eta_;
+    return dt / end_dt_;
+  }
+  // Records the end of an accepted step (start_qdd_ is qdd_n of that step).
+  void record_history(const Data& d, double dt) {
+    history_ = true;
+    end_t_ = d.t;
+    end_dt_ = dt;
+    end_q_ = d.q;
+    end_qd_ = d.qd;
+    prev_qdd_ = start_qdd_;
+  }
+  // The stopping test at the first iteration, on the carried contraction (false without).
+  bool converged_first(double update, double q_scale, double qdd_scale, double dt) const {
+    return eta_ > 0.0 && eta_ < 1.0 && below_tolerance(eta_ * update, q_scale, qdd_scale, dt);
+  }
+  // After an iteration with a previous one: the measured contraction, for the next step.
+  // An update at round-off (below 1e3 eps |q|) measures nothing: theta from it would be
+  // the round-off over the previous update, and let the next step stop too early. The
+  // contraction stays unknown then (the next step iterates twice).
+  void measure_contraction(double update, double previous, double q_scale) {
+    const double theta = update / previous;
+    if (update < 1e3 * std::numeric_limits<double>::epsilon() * std::max(1.0, q_scale))
+      eta_ = -1.0;
+    else
+      eta_ = theta < 1.0 ? theta / (1.0 - theta) : -1.0;
+  }
+  bool below_tolerance(double left, double q_scale, double qdd_scale, double dt) const {
     return left < options_.tolerance * std::max(1.0, q_scale) &&
            4.0 / (dt * dt) * left < options_.acceleration_tolerance * std::max(1.0, qdd_scale);
   }
@@ -88,6 +137,10 @@ class FormulationBase : public Integrator {
   double mass_scale_;  // mean diagonal of M
   Eigen::VectorXd row_scale_;  // nc: mass_scale / |Phi_q row|^2 at q0
   Eigen::VectorXd alpha_kin_;  // nc: penalty of the kinematic projections
+  // History of the last accepted step (history_weight()).
+  bool history_ = false;
+  double end_t_ = 0.0, end_dt_ = 1.0, eta_ = -1.0;
+  Eigen::VectorXd end_q_, end_qd_, prev_qdd_;
   // Scratch, sized once.
   Eigen::VectorXd r_, dq_, w_, sigma_;
 };

@@ -91,7 +91,8 @@ class MatrixR final : public FormulationBase {
     R_ = MR_ = Eigen::MatrixXd::Zero(model_->nq, nz);
     T_ = T1_ = Eigen::MatrixXd::Zero(nz, nz);
     z_ = zd_ = zdd_ = zdd_n_ = zpred_d_ = ez_ = f_ = dz_ = Eigen::VectorXd::Zero(nz);
-    e_ = Eigen::VectorXd::Zero(model_->nq);
+    e_ = end_q_ = end_qd_ = prev_qdd_ = Eigen::VectorXd::Zero(model_->nq);
+    history_ = false;
     ready_ = true;
   }
 
@@ -107,6 +108,7 @@ class MatrixR final : public FormulationBase {
     const Model& m = *model_;
     const int nz = static_cast<int>(z_idx_.size());
     const double t1 = d.t + dt, h2 = dt * dt / 4.0;
+    const double w = history_weight(d, dt);
     save_start(d);
     for (int k = 0; k < nz; ++k) {
       const int i = z_idx_[static_cast<size_t>(k)];
@@ -117,9 +119,17 @@ class MatrixR final : public FormulationBase {
     // Trapezoidal rule on z from the predictor, in the correction ez (formulation.hpp:
     // the same rates without the cancellation of 4/dt^2 z).
     zpred_d_ = zd_ + dt * zdd_n_;
-    ez_.setZero();
     z_ += dt * zd_ + 0.5 * dt * dt * zdd_n_;
     d.q += dt * d.qd + 0.5 * dt * dt * d.qdd;  // predictor for the dependent ones too
+    // With history, the start extrapolates qdd (FormulationBase::history_weight).
+    if (w > 0.0) {
+      e_ = (h2 * w) * (d.qdd - prev_qdd_);
+      d.q += e_;
+      for (int k = 0; k < nz; ++k) ez_[k] = e_[z_idx_[static_cast<size_t>(k)]];
+      z_ += ez_;
+    } else {
+      ez_.setZero();
+    }
     const bool tangents = !m.forces.empty();
     factorizations_ = 0;
     double previous = std::numeric_limits<double>::infinity();
@@ -156,7 +166,10 @@ class MatrixR final : public FormulationBase {
       rep.iterations = it;
       rep.residual = dz_.lpNorm<Eigen::Infinity>();
       if (!std::isfinite(rep.residual)) return fail(d, rep, it, "the iteration diverged (not finite)");
-      if (it > 1 && converged(rep.residual, previous, z_.lpNorm<Eigen::Infinity>(), zdd_.lpNorm<Eigen::Infinity>(), dt)) break;
+      const double z_scale = z_.lpNorm<Eigen::Infinity>(), zdd_scale = zdd_.lpNorm<Eigen::Infinity>();
+      if (it == 1 ? converged_first(rep.residual, z_scale, zdd_scale, dt)
+                  : (measure_contraction(rep.residual, previous, z_scale), converged(rep.residual, previous, z_scale, zdd_scale, dt)))
+        break;
       if (it == options_.max_iterations) return fail(d, rep, it, "no convergence");
       previous = rep.residual;
     }
@@ -181,6 +194,7 @@ class MatrixR final : public FormulationBase {
       d.qd += e_;
     }
     d.t = t1;
+    record_history(d, dt);
     rep.factorizations = factorizations_;
     return rep;
   }

@@ -10,6 +10,7 @@ namespace twin::mbs {
 
 System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   phi = phi_t = phi_tt = jdot = Eigen::VectorXd::Zero(m.nc);
+  trig_.assign(static_cast<size_t>(m.nq), TrigCache{});
   Q = Eigen::VectorXd::Zero(m.nq);
   int off = 0;
   for (size_t i = 0; i < m.constraints.size(); ++i) {
@@ -55,6 +56,7 @@ EvalContext System::context(const Data& d, const double* q, const double* qd, do
   x.t = t;
   x.q = q;
   x.qd = qd;
+  x.trig = trig_.data();
   if (d.input_value.size()) {
     x.input_value = d.input_value.data();
     x.input_rate = d.input_rate.data();
@@ -254,6 +256,8 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
   const size_t nv = dense_ ? static_cast<size_t>(m_.nq) * m_.nq : rowind_.size();
   if (cm == 1.0)
     std::copy(mass_values_.begin(), mass_values_.end(), values);
+  else if (cm == 0.0)
+    std::fill_n(values, nv, 0.0);
   else
     for (size_t i = 0; i < nv; ++i) values[i] = cm * mass_values_[i];
   if (cj != 0.0) {

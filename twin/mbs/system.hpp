@@ -91,6 +91,9 @@ class System {
   std::vector<int> colptr_, rowind_;
   bool dense_ = false;
   std::unique_ptr<SymmetricSolver> solver_;
+  // cos/sin per coordinate for the contexts this System makes (EvalContext::cos_sin):
+  // scratch of this System's owner, so mutable behind the const context().
+  mutable std::vector<TrigCache> trig_;
 };
 
 }  // namespace twin::mbs
