@@ -38,7 +38,7 @@ std::vector<double> sine(double A, double f, double fs, std::size_t n) {
 // A sine of amplitude A at f through the digital weighting, after its transient:
 // a_w = |W(f)| A / sqrt 2, crest sqrt 2, VDV / (a_w T^1/4) = (3/8)^(1/4) sqrt 2 = 1.1067,
 // running r.m.s. of the stationary sine = a_w.
-TEST(Comfort, SineThroughWeightingGivesTheClosedForms) {
+TEST(MetricsComfort, SineThroughWeightingGivesTheClosedForms) {
   const double fs = 1000, A = 2.5;
   struct Case {
     Weighting w;
@@ -73,7 +73,7 @@ TEST(Comfort, SineThroughWeightingGivesTheClosedForms) {
   }
 }
 
-TEST(Comfort, ExponentialFormIsEq3) {
+TEST(MetricsComfort, ExponentialFormIsEq3) {
   // Constant a^2 = 1 from t = 0: a_w(t)^2 = 1 - exp(-t/tau) (sampled, step dt).
   const double fs = 200, tau = 0.5;
   ComfortAccumulator acc(fs, {tau, RunningRms::exponential});
@@ -90,7 +90,7 @@ TEST(Comfort, ExponentialFormIsEq3) {
   EXPECT_NEAR(half.metrics().running_linear, std::sqrt(0.5), 1e-15);
 }
 
-TEST(Comfort, BurstsSetMtvvAndVdvFlagsSpikesSetCrest) {
+TEST(MetricsComfort, BurstsSetMtvvAndVdvFlagsSpikesSetCrest) {
   const double fs = 500;
   // 20 s of unit-amplitude 4 Hz, with 1 s at amplitude 4 in the middle.
   auto x = sine(1.0, 4.0, fs, 20 * 500);
@@ -109,7 +109,7 @@ TEST(Comfort, BurstsSetMtvvAndVdvFlagsSpikesSetCrest) {
   EXPECT_DOUBLE_EQ(ms.peak, 100.0);
 }
 
-TEST(Comfort, ChunkedLiveEqualsOfflineBitForBit) {
+TEST(MetricsComfort, ChunkedLiveEqualsOfflineBitForBit) {
   const double fs = 800;
   std::mt19937_64 rng(42);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -149,7 +149,7 @@ TEST(Comfort, ChunkedLiveEqualsOfflineBitForBit) {
 // 1e7 samples: loud (a ~ 1e3) for the first half, quiet (a ~ 1e-3) after. A plain running
 // sum keeps the loud half's round-off (~1e-4 absolute) against a quiet window sum of ~1e-3;
 // the recomputed one matches the exact last-window r.m.s.
-TEST(Comfort, RunningSumDoesNotDriftOver1e7Samples) {
+TEST(MetricsComfort, RunningSumDoesNotDriftOver1e7Samples) {
   const double fs = 1000;
   const std::size_t total = 10'000'000, N = 1000, chunk = 65536;
   std::mt19937_64 rng(1);
@@ -184,7 +184,7 @@ TEST(Comfort, RunningSumDoesNotDriftOver1e7Samples) {
   EXPECT_EQ(acc.metrics().samples, static_cast<std::int64_t>(total));
 }
 
-TEST(Comfort, BadInputIsRejectedWholeAndNamed) {
+TEST(MetricsComfort, BadInputIsRejectedWholeAndNamed) {
   const double fs = 100;
   ComfortAccumulator acc(fs), ref(fs);
   auto x = sine(1.0, 3.0, fs, 500);
@@ -242,7 +242,7 @@ TEST(Comfort, BadInputIsRejectedWholeAndNamed) {
   }
 }
 
-TEST(VectorSum, HealthAndComfortFactors) {
+TEST(MetricsVectorSum, HealthAndComfortFactors) {
   EXPECT_NEAR(vector_sum(Assessment::health, Location::seat_surface, {1.0, 1.0, 1.0}),
               std::sqrt(1.96 + 1.96 + 1.0), 1e-15);
   AxisValues seat{0.3, 0.4, 0.5, 1.0, 1.0, 1.0};
@@ -267,7 +267,7 @@ TEST(VectorSum, HealthAndComfortFactors) {
                std::invalid_argument);
 }
 
-TEST(AnnexC, CutPointsAreGeometricMeansOfTheOverlaps) {
+TEST(MetricsAnnexC, CutPointsAreGeometricMeansOfTheOverlaps) {
   const auto& c = comfort_cut_points();
   EXPECT_DOUBLE_EQ(c[0], 0.315);
   EXPECT_NEAR(c[1], 0.5612, 5e-5);

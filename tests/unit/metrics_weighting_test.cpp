@@ -27,7 +27,7 @@ double sig(double x, int n) {
 // ISO 8041 Annex B: the acceptance values, to 4 significant figures (phase to 0.01 deg).
 // The table's frequencies are the exact third-octave ones, 10^(n/10) Hz, printed to 4
 // figures (15.85 is 10^1.2 = 15.849: at 15.85 itself |Wk| rounds to 0.7742).
-TEST(WeightingAnalog, Iso8041AnnexB) {
+TEST(MetricsWeightingAnalog, Iso8041AnnexB) {
   struct Row {
     Weighting w;
     double f, mag, phase_deg;  // phase NaN: not given
@@ -53,7 +53,7 @@ TEST(WeightingAnalog, Iso8041AnnexB) {
 // ISO 2631-1 Table 3 / ISO 2631-4 Table 2 (factors x 1000 at nominal third-octave
 // frequencies), from memory of the standards' tables: 3 significant figures, +-1 in the
 // last digit for the rounding of the tables.
-TEST(WeightingAnalog, Iso2631Table3Rows) {
+TEST(MetricsWeightingAnalog, Iso2631Table3Rows) {
   struct Row {
     Weighting w;
     double f, factor_x1000;
@@ -71,7 +71,7 @@ TEST(WeightingAnalog, Iso2631Table3Rows) {
         << to_string(r.w) << " at " << r.f << " Hz";
 }
 
-TEST(WeightingAnalog, LimitsOfTheFactors) {
+TEST(MetricsWeightingAnalog, LimitsOfTheFactors) {
   // Hs -> (f5/f6)^2 at low frequency (well inside the band-pass), Hh, Hl Butterworth:
   // -3.01 dB at f1 and f2 apart from the other factors.
   for (Weighting w : all_weightings) {
@@ -89,7 +89,7 @@ TEST(WeightingAnalog, LimitsOfTheFactors) {
 // turns the bilinear map's frequency compression into 0.11 dB at 31.5 Hz, where
 // |Wf| = 1.5e-5 (-96 dB); it is held to 0.03 dB up to 10 Hz (|Wf| = 6e-4) and 0.15 dB
 // up to 31.5 Hz (docs/comfort.md).
-TEST(WeightingDigital, Within003dBOfAnalogAt1kHz) {
+TEST(MetricsWeightingDigital, Within003dBOfAnalogAt1kHz) {
   const double fs = 1000.0;
   for (Weighting w : all_weightings) {
     const auto s = design_sections(w, fs);
@@ -108,7 +108,7 @@ TEST(WeightingDigital, Within003dBOfAnalogAt1kHz) {
   EXPECT_LT(std::abs(wf31), 0.15);
 }
 
-TEST(WeightingDigital, InsideToleranceFrom0631To631HzAt1kHz) {
+TEST(MetricsWeightingDigital, InsideToleranceFrom0631To631HzAt1kHz) {
   for (Weighting w : all_weightings) {
     const WeightingFilter filt(w, 1000.0);
     EXPECT_TRUE(filt.design_warning().empty()) << filt.design_warning();
@@ -122,7 +122,7 @@ TEST(WeightingDigital, InsideToleranceFrom0631To631HzAt1kHz) {
   }
 }
 
-TEST(WeightingDigital, MaskShape) {
+TEST(MetricsWeightingDigital, MaskShape) {
   EXPECT_EQ(tolerance(Weighting::Wk, 10.0).upper_db, 0.5);
   EXPECT_EQ(tolerance(Weighting::Wk, 0.631).upper_db, 0.5);
   EXPECT_EQ(tolerance(Weighting::Wk, 63.1).upper_db, 0.5);
@@ -136,7 +136,7 @@ TEST(WeightingDigital, MaskShape) {
 
 // The characterisation table of docs/comfort.md: up to which frequency each weighting
 // stays inside the mask at each rate, and which rates are refused.
-TEST(WeightingDigital, ValidityTableOverSampleRates) {
+TEST(MetricsWeightingDigital, ValidityTableOverSampleRates) {
   const double rates[] = {250, 500, 1000, 2000, 5120, 25600};
   std::printf("\nvalid up to (Hz); R = refused, W = warning; mask top = band top x 2^(1/3)\n");
   std::printf("%-4s", "");
@@ -166,7 +166,7 @@ TEST(WeightingDigital, ValidityTableOverSampleRates) {
   }
 }
 
-TEST(WeightingDigital, RefusesLowRatesNamingWeightingRateAndMinimum) {
+TEST(MetricsWeightingDigital, RefusesLowRatesNamingWeightingRateAndMinimum) {
   try {
     WeightingFilter f(Weighting::Wk, 250.0);
     FAIL() << "no throw";
@@ -208,7 +208,7 @@ std::vector<double> noise(std::size_t n, unsigned seed) {
   return x;
 }
 
-TEST(WeightingFilter, ChunkedEqualsOneShotBitForBit) {
+TEST(MetricsWeightingFilter, ChunkedEqualsOneShotBitForBit) {
   const auto x = noise(20000, 7);
   for (Weighting w : all_weightings) {
     WeightingFilter one(w, 1000.0), chunked(w, 1000.0);
@@ -236,7 +236,7 @@ TEST(WeightingFilter, ChunkedEqualsOneShotBitForBit) {
   }
 }
 
-TEST(WeightingFilterBank, EachChannelEqualsItsSingleFilterBitForBit) {
+TEST(MetricsWeightingFilterBank, EachChannelEqualsItsSingleFilterBitForBit) {
   const std::vector<Weighting> ws = {Weighting::Wd, Weighting::Wd, Weighting::Wk,
                                      Weighting::Wf, Weighting::Wj, Weighting::Wb,
                                      Weighting::Wc, Weighting::We, Weighting::Wk};
@@ -270,7 +270,7 @@ std::complex<double> fit_sine(const std::vector<double>& y, std::size_t from, do
 
 // Conditioning where the poles crowd z = 1: Wf at 25.6 kHz (0.08 Hz poles, 2e-5 rad),
 // and Wk/Wd at 25.6 kHz (0.4 Hz), by running sines through the filter itself.
-TEST(WeightingFilter, SineThroughFilterAtHighRatesMatchesAnalog) {
+TEST(MetricsWeightingFilter, SineThroughFilterAtHighRatesMatchesAnalog) {
   struct Case {
     Weighting w;
     double fs, f, settle_s, periods;
@@ -299,7 +299,7 @@ TEST(WeightingFilter, SineThroughFilterAtHighRatesMatchesAnalog) {
   }
 }
 
-TEST(WeightingFilter, NonFiniteInputNamesIndexAndLeavesStateUntouched) {
+TEST(MetricsWeightingFilter, NonFiniteInputNamesIndexAndLeavesStateUntouched) {
   const auto x = noise(1000, 5);
   WeightingFilter a(Weighting::Wk, 1000.0), b(Weighting::Wk, 1000.0);
   std::vector<double> ya(1000), yb(1000);

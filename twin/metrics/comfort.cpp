@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -15,6 +16,65 @@ std::string num(double v) {
   o.precision(17);
   o << v;
   return o.str();
+}
+
+
+// Lanes of a group as one GCC vector; the same expressions compile for double (L = 1),
+// element-wise IEEE operations either way, so a channel's numbers do not depend on the
+// group it runs in.
+template <std::size_t L>
+struct Lanes {
+  typedef double type __attribute__((vector_size(L * sizeof(double))));
+};
+template <>
+struct Lanes<1> {
+  using type = double;
+};
+
+template <class V>
+[[gnu::always_inline]] inline V vmax(V a, V b) {
+  return a < b ? b : a;  // std::max's definition, lane-wise
+}
+
+// One run with no ring wrap and no block end inside: slots as in the class.
+template <std::size_t L>
+[[gnu::always_inline]] inline void accumulate_kernel(double* __restrict st,
+                                                     double* __restrict ring,
+                                                     const double* __restrict x,
+                                                     std::size_t run, double beta, double gain) {
+  using V = typename Lanes<L>::type;
+  V v_[9];
+  for (int k = 0; k < 9; ++k) std::memcpy(&v_[k], st + k * L, sizeof(V));
+  V S = v_[0], Smax = v_[1], E = v_[2], Emax = v_[3], B2 = v_[4], B4 = v_[5], P = v_[8];
+  const V vb = V{} + beta, vg = V{} + gain;
+  for (std::size_t i = 0; i < run; ++i) {
+    V v, old;
+    std::memcpy(&v, x + i * L, sizeof(V));
+    std::memcpy(&old, ring + i * L, sizeof(V));
+    const V v2 = v * v;
+    S = (S + v2) - old;
+    std::memcpy(ring + i * L, &v2, sizeof(V));
+    Smax = vmax(Smax, S);
+    E = vb * E + vg * v2;
+    Emax = vmax(Emax, E);
+    B2 += v2;
+    B4 += v2 * v2;
+    P = vmax(P, vmax(v, -v));
+  }
+  v_[0] = S, v_[1] = Smax, v_[2] = E, v_[3] = Emax, v_[4] = B2, v_[5] = B4, v_[8] = P;
+  for (int k = 0; k < 9; ++k) std::memcpy(st + k * L, &v_[k], sizeof(V));
+}
+
+[[gnu::target_clones("avx2", "default")]] void accumulate(std::size_t L, double* st,
+                                                          double* ring, const double* x,
+                                                          std::size_t run, double beta,
+                                                          double gain) {
+  switch (L) {
+    case 1: accumulate_kernel<1>(st, ring, x, run, beta, gain); break;
+    case 2: accumulate_kernel<2>(st, ring, x, run, beta, gain); break;
+    case 4: accumulate_kernel<4>(st, ring, x, run, beta, gain); break;
+    default: throw std::logic_error("accumulate: lanes must be 1, 2 or 4");
+  }
 }
 
 }  // namespace
@@ -37,23 +97,35 @@ ComfortAccumulatorBank::ComfortAccumulatorBank(std::size_t channels, double fs,
   N_ = static_cast<std::size_t>(std::llround(options.tau_s * fs));
   beta_ = std::exp(-1.0 / (options.tau_s * fs));
   gain_ = -std::expm1(-1.0 / (options.tau_s * fs));  // 1 - beta without cancellation
-  state_.assign(n_slots * C_, 0.0);
-  ring_.assign(N_ * C_, 0.0);
+  std::size_t c = 0;
+  for (std::size_t L : {std::size_t{4}, std::size_t{2}, std::size_t{1}})
+    for (; C_ - c >= L; c += L) {
+      Group g;
+      g.first = c;
+      g.lanes = L;
+      g.state.assign(n_slots * L, 0.0);
+      g.ring.assign(N_ * L, 0.0);
+      groups_.push_back(std::move(g));
+    }
+  scratch_.assign(run_frames * 4, 0.0);
 }
 
 void ComfortAccumulatorBank::reset() {
-  std::fill(state_.begin(), state_.end(), 0.0);
-  std::fill(ring_.begin(), ring_.end(), 0.0);
+  for (Group& g : groups_) {
+    std::fill(g.state.begin(), g.state.end(), 0.0);
+    std::fill(g.ring.begin(), g.ring.end(), 0.0);
+  }
   pos_ = in_block_ = 0;
   frames_ = 0;
 }
 
-void ComfortAccumulatorBank::recompute_window() {
-  double* __restrict S = slot(sum_window);
-  for (std::size_t c = 0; c < C_; ++c) S[c] = 0.0;
-  for (std::size_t p = 0; p < N_; ++p) {
-    const double* __restrict r = ring_.data() + p * C_;
-    for (std::size_t c = 0; c < C_; ++c) S[c] += r[c];
+void ComfortAccumulatorBank::recompute_window(Group& g) {
+  const std::size_t L = g.lanes;
+  double* S = g.state.data() + sum_window * L;
+  for (std::size_t l = 0; l < L; ++l) {
+    double s = 0.0;
+    for (std::size_t p = 0; p < N_; ++p) s += g.ring[p * L + l];
+    S[l] = s;
   }
 }
 
@@ -71,49 +143,39 @@ void ComfortAccumulatorBank::add(const double* in, std::size_t frames) {
     throw std::invalid_argument(o.str());
   }
   const std::size_t C = C_;
-  double* __restrict S = slot(sum_window);
-  double* __restrict Smax = slot(max_window);
-  double* __restrict E = slot(expo);
-  double* __restrict Emax = slot(max_expo);
-  double* __restrict B2 = slot(blk2);
-  double* __restrict B4 = slot(blk4);
-  double* __restrict T2 = slot(tot2);
-  double* __restrict T4 = slot(tot4);
-  double* __restrict P = slot(peak);
-  const double beta = beta_, gain = gain_;
   std::size_t n = 0;
   while (n < frames) {
     // Run to whichever comes first: the end of the chunk, the ring's wrap, the block's end.
-    const std::size_t run = std::min({frames - n, N_ - pos_, block_size - in_block_});
-    for (std::size_t i = 0; i < run; ++i) {
-      const double* __restrict x = in + (n + i) * C;
-      double* __restrict r = ring_.data() + (pos_ + i) * C;
-      for (std::size_t c = 0; c < C; ++c) {
-        const double v = x[c];
-        const double v2 = v * v;
-        S[c] = (S[c] + v2) - r[c];
-        r[c] = v2;
-        Smax[c] = std::max(Smax[c], S[c]);
-        E[c] = beta * E[c] + gain * v2;
-        Emax[c] = std::max(Emax[c], E[c]);
-        B2[c] += v2;
-        B4[c] += v2 * v2;
-        P[c] = std::max(P[c], std::abs(v));
+    const std::size_t run = std::min({frames - n, N_ - pos_, block_size - in_block_, run_frames});
+    for (Group& g : groups_) {
+      const std::size_t L = g.lanes;
+      const double* x = in + n * C + g.first;
+      if (L == C) {
+        x = in + n * C;  // the group is the whole frame: no copy
+      } else {
+        for (std::size_t i = 0; i < run; ++i)
+          for (std::size_t l = 0; l < L; ++l) scratch_[i * L + l] = in[(n + i) * C + g.first + l];
+        x = scratch_.data();
       }
+      accumulate(L, g.state.data(), g.ring.data() + pos_ * L, x, run, beta_, gain_);
     }
     n += run;
     pos_ += run;
     in_block_ += run;
     if (pos_ == N_) {
       pos_ = 0;
-      recompute_window();
+      for (Group& g : groups_) recompute_window(g);
     }
     if (in_block_ == block_size) {
       in_block_ = 0;
-      for (std::size_t c = 0; c < C; ++c) {
-        T2[c] += B2[c];
-        T4[c] += B4[c];
-        B2[c] = B4[c] = 0.0;
+      for (Group& g : groups_) {
+        const std::size_t L = g.lanes;
+        double* st = g.state.data();
+        for (std::size_t l = 0; l < L; ++l) {
+          st[tot2 * L + l] += st[blk2 * L + l];
+          st[tot4 * L + l] += st[blk4 * L + l];
+          st[blk2 * L + l] = st[blk4 * L + l] = 0.0;
+        }
       }
     }
   }
@@ -127,18 +189,23 @@ ComfortMetrics ComfortAccumulatorBank::metrics(std::size_t c) const {
   ComfortMetrics m;
   m.samples = frames_;
   if (frames_ == 0) return m;
+  const Group* g = &groups_.front();
+  for (const Group& h : groups_)
+    if (c >= h.first && c < h.first + h.lanes) g = &h;
+  const std::size_t L = g->lanes, l = c - g->first;
+  auto slot = [&](Slot k) { return g->state[k * L + l]; };
   const double n = static_cast<double>(frames_);
-  const double s2 = slot(tot2)[c] + slot(blk2)[c], s4 = slot(tot4)[c] + slot(blk4)[c];
+  const double s2 = slot(tot2) + slot(blk2), s4 = slot(tot4) + slot(blk4);
   m.duration_s = n / fs_;
   m.aw = std::sqrt(s2 / n);
-  m.running_linear = std::sqrt(std::max(0.0, slot(sum_window)[c]) / N_);
-  m.running_exponential = std::sqrt(slot(expo)[c]);
-  m.mtvv_linear = std::sqrt(std::max(0.0, slot(max_window)[c]) / N_);
-  m.mtvv_exponential = std::sqrt(slot(max_expo)[c]);
+  m.running_linear = std::sqrt(std::max(0.0, slot(sum_window)) / N_);
+  m.running_exponential = std::sqrt(slot(expo));
+  m.mtvv_linear = std::sqrt(std::max(0.0, slot(max_window)) / N_);
+  m.mtvv_exponential = std::sqrt(slot(max_expo));
   m.mtvv = options_.mtvv_from == RunningRms::linear ? m.mtvv_linear : m.mtvv_exponential;
   m.vdv = std::sqrt(std::sqrt(s4 / fs_));
   m.msdv = std::sqrt(s2 / fs_);
-  m.peak = slot(peak)[c];
+  m.peak = slot(peak);
   if (m.aw > 0) {
     m.crest_factor = m.peak / m.aw;
     m.mtvv_ratio = m.mtvv / m.aw;

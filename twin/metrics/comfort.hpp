@@ -95,18 +95,24 @@ class ComfortAccumulatorBank {
   const ComfortOptions& options() const { return options_; }
 
  private:
+  // Per-channel state, slot-major in a group: state[slot * lanes + lane].
   enum Slot { sum_window, max_window, expo, max_expo, blk2, blk4, tot2, tot4, peak, n_slots };
-  double* slot(Slot s) { return state_.data() + s * C_; }
-  const double* slot(Slot s) const { return state_.data() + s * C_; }
-  void recompute_window();
+  // Channels [first, first + lanes) run in lock-step (groups of 4, then 2, then 1).
+  struct Group {
+    std::size_t first = 0, lanes = 0;
+    std::vector<double> state;  // n_slots x lanes
+    std::vector<double> ring;   // N x lanes squares
+  };
+  void recompute_window(Group& g);
+  static constexpr std::size_t run_frames = 512;
 
   std::size_t C_;
   double fs_;
   ComfortOptions options_;
   std::size_t N_;
   double beta_, gain_;
-  std::vector<double> state_;  // n_slots x C
-  std::vector<double> ring_;   // N x C squares, ring_[pos * C + c]
+  std::vector<Group> groups_;
+  std::vector<double> scratch_;  // run_frames x 4: one group's lanes of a run
   std::size_t pos_ = 0;        // next ring slot
   std::size_t in_block_ = 0;   // samples in the current block sums
   std::int64_t frames_ = 0;

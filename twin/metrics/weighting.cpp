@@ -299,45 +299,88 @@ std::size_t first_non_finite(std::span<const double> x) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Filter kernel: channels in lock-step, transposed direct form II. One implementation
-// for WeightingFilter (C = 1) and WeightingFilterBank, so the two agree bit for bit.
+// Filter kernel: L channels in lock-step over a chunk, transposed direct form II, state
+// and coefficients in locals for the whole chunk. WeightingFilter is L = 1; the bank
+// groups channels of equal section count by 4, 2 and 1. Lanes do not interact and each
+// lane's arithmetic is the same sequence of IEEE operations for every L, so a bank
+// channel equals its single filter bit for bit. The AVX2 clone (picked at run time on
+// CPUs that have it) has no FMA, so it rounds exactly as the SSE2 baseline does.
 namespace {
 
-void run_cascade(const double* __restrict coef, double* __restrict state,
-                 double* __restrict frame, std::size_t C, std::size_t S, const double* in,
-                 double* out, std::size_t frames) {
+// L doubles as one GCC vector (element-wise IEEE operations, as the scalar code does).
+template <std::size_t L>
+struct Lanes {
+  typedef double type __attribute__((vector_size(L * sizeof(double))));
+};
+template <>
+struct Lanes<1> {
+  using type = double;
+};
+
+template <std::size_t L, std::size_t S>
+[[gnu::always_inline]] inline void cascade_kernel(const double* __restrict coef,
+                                                  double* __restrict state, const double* in,
+                                                  double* out, std::size_t frames) {
+  using V = typename Lanes<L>::type;
+  V k[S][5], s1[S], s2[S];
+  for (std::size_t s = 0; s < S; ++s) {
+    for (std::size_t j = 0; j < 5; ++j) std::memcpy(&k[s][j], coef + (s * 5 + j) * L, sizeof(V));
+    std::memcpy(&s1[s], state + (s * 2) * L, sizeof(V));
+    std::memcpy(&s2[s], state + (s * 2 + 1) * L, sizeof(V));
+  }
   for (std::size_t n = 0; n < frames; ++n) {
-    for (std::size_t c = 0; c < C; ++c) frame[c] = in[n * C + c];
+    V v;
+    std::memcpy(&v, in + n * L, sizeof(V));
     for (std::size_t s = 0; s < S; ++s) {
-      const double* __restrict b0 = coef + (s * 5 + 0) * C;
-      const double* __restrict b1 = coef + (s * 5 + 1) * C;
-      const double* __restrict b2 = coef + (s * 5 + 2) * C;
-      const double* __restrict a1 = coef + (s * 5 + 3) * C;
-      const double* __restrict a2 = coef + (s * 5 + 4) * C;
-      double* __restrict s1 = state + (s * 2 + 0) * C;
-      double* __restrict s2 = state + (s * 2 + 1) * C;
-      for (std::size_t c = 0; c < C; ++c) {
-        const double x = frame[c];
-        const double y = b0[c] * x + s1[c];
-        s1[c] = b1[c] * x - a1[c] * y + s2[c];
-        s2[c] = b2[c] * x - a2[c] * y;
-        frame[c] = y;
-      }
+      const V y = k[s][0] * v + s1[s];
+      s1[s] = k[s][1] * v - k[s][3] * y + s2[s];
+      s2[s] = k[s][2] * v - k[s][4] * y;
+      v = y;
     }
-    for (std::size_t c = 0; c < C; ++c) out[n * C + c] = frame[c];
+    std::memcpy(out + n * L, &v, sizeof(V));
+  }
+  for (std::size_t s = 0; s < S; ++s) {
+    std::memcpy(state + (s * 2) * L, &s1[s], sizeof(V));
+    std::memcpy(state + (s * 2 + 1) * L, &s2[s], sizeof(V));
   }
 }
 
-void pack(const std::vector<std::vector<Biquad>>& per_channel, std::size_t S,
-          std::vector<double>& coef) {
-  const std::size_t C = per_channel.size();
-  coef.assign(S * 5 * C, 0.0);
-  for (std::size_t c = 0; c < C; ++c)
+template <std::size_t L>
+[[gnu::always_inline]] inline void cascade_lanes(std::size_t S, const double* coef,
+                                                 double* state, const double* in, double* out,
+                                                 std::size_t frames) {
+  switch (S) {
+    case 1: cascade_kernel<L, 1>(coef, state, in, out, frames); break;
+    case 2: cascade_kernel<L, 2>(coef, state, in, out, frames); break;
+    case 3: cascade_kernel<L, 3>(coef, state, in, out, frames); break;
+    case 4: cascade_kernel<L, 4>(coef, state, in, out, frames); break;
+    default: throw std::logic_error("cascade: more than 4 sections");
+  }
+}
+
+[[gnu::target_clones("avx2", "default")]] void run_cascade(std::size_t L, std::size_t S,
+                                                          const double* coef, double* state,
+                                                          const double* in, double* out,
+                                                          std::size_t frames) {
+  switch (L) {
+    case 1: cascade_lanes<1>(S, coef, state, in, out, frames); break;
+    case 2: cascade_lanes<2>(S, coef, state, in, out, frames); break;
+    case 4: cascade_lanes<4>(S, coef, state, in, out, frames); break;
+    default: throw std::logic_error("cascade: lanes must be 1, 2 or 4");
+  }
+}
+
+// Coefficients of one group, (s * 5 + j) * L + l.
+std::vector<double> pack(const std::vector<const std::vector<Biquad>*>& lanes) {
+  const std::size_t L = lanes.size(), S = lanes.front()->size();
+  std::vector<double> coef(S * 5 * L);
+  for (std::size_t l = 0; l < L; ++l)
     for (std::size_t s = 0; s < S; ++s) {
-      const Biquad q = s < per_channel[c].size() ? per_channel[c][s] : Biquad{};
+      const Biquad& q = (*lanes[l])[s];
       const double k[5] = {q.b0, q.b1, q.b2, q.a1, q.a2};
-      for (int j = 0; j < 5; ++j) coef[(s * 5 + j) * C + c] = k[j];
+      for (std::size_t j = 0; j < 5; ++j) coef[(s * 5 + j) * L + l] = k[j];
     }
+  return coef;
 }
 
 }  // namespace
@@ -345,27 +388,16 @@ void pack(const std::vector<std::vector<Biquad>>& per_channel, std::size_t S,
 WeightingFilter::WeightingFilter(Weighting w, double fs, BandPolicy policy)
     : weighting_(w), fs_(fs) {
   sections_ = checked_design(w, fs, policy, valid_up_to_, warning_);
+  coef_ = pack({&sections_});
   state_.assign(2 * sections_.size(), 0.0);
 }
 
 void WeightingFilter::process(const double* in, double* out, std::size_t n) {
   const std::size_t bad = first_non_finite({in, n});
   if (bad != n)
-    throw std::invalid_argument(
-        bad_value_message(bad, in[bad], processed_, ("WeightingFilter " + to_string(weighting_)).c_str()));
-  // Coefficients of one channel are laid out as the bank's with C = 1.
-  const std::size_t S = sections_.size();
-  double coef[5 * 8];
-  for (std::size_t s = 0; s < S; ++s) {
-    const Biquad& q = sections_[s];
-    coef[s * 5 + 0] = q.b0;
-    coef[s * 5 + 1] = q.b1;
-    coef[s * 5 + 2] = q.b2;
-    coef[s * 5 + 3] = q.a1;
-    coef[s * 5 + 4] = q.a2;
-  }
-  double frame;
-  run_cascade(coef, state_.data(), &frame, 1, S, in, out, n);
+    throw std::invalid_argument(bad_value_message(
+        bad, in[bad], processed_, ("WeightingFilter " + to_string(weighting_)).c_str()));
+  run_cascade(1, sections_.size(), coef_.data(), state_.data(), in, out, n);
   processed_ += static_cast<long long>(n);
 }
 
@@ -389,8 +421,7 @@ std::complex<double> WeightingFilter::response(double f) const {
 WeightingFilterBank::WeightingFilterBank(std::vector<Weighting> weightings, double fs,
                                          BandPolicy policy)
     : weightings_(std::move(weightings)), fs_(fs) {
-  if (weightings_.empty())
-    throw std::invalid_argument("WeightingFilterBank: no channels");
+  if (weightings_.empty()) throw std::invalid_argument("WeightingFilterBank: no channels");
   std::vector<std::vector<Biquad>> per;
   for (Weighting w : weightings_) {
     double valid = 0;
@@ -399,9 +430,28 @@ WeightingFilterBank::WeightingFilterBank(std::vector<Weighting> weightings, doub
     warnings_.push_back(warning);
     n_sections_ = std::max(n_sections_, per.back().size());
   }
-  pack(per, n_sections_, coef_);
-  state_.assign(n_sections_ * 2 * weightings_.size(), 0.0);
-  frame_.assign(weightings_.size(), 0.0);
+  // Group channels of equal section count, 4 at a time, then 2, then 1.
+  for (std::size_t S = 1; S <= n_sections_; ++S) {
+    std::vector<std::size_t> chans;
+    for (std::size_t c = 0; c < per.size(); ++c)
+      if (per[c].size() == S) chans.push_back(c);
+    std::size_t i = 0;
+    for (std::size_t L : {std::size_t{4}, std::size_t{2}, std::size_t{1}})
+      for (; chans.size() - i >= L; i += L) {
+        Group g;
+        g.lanes = L;
+        g.sections = S;
+        std::vector<const std::vector<Biquad>*> lanes;
+        for (std::size_t l = 0; l < L; ++l) {
+          g.channel[l] = chans[i + l];
+          lanes.push_back(&per[chans[i + l]]);
+        }
+        g.coef = pack(lanes);
+        g.state.assign(S * 2 * L, 0.0);
+        groups_.push_back(std::move(g));
+      }
+  }
+  scratch_.assign(block_frames * 4, 0.0);
 }
 
 void WeightingFilterBank::process(const double* in, double* out, std::size_t frames) {
@@ -414,9 +464,22 @@ void WeightingFilterBank::process(const double* in, double* out, std::size_t fra
       << ", channel " << bad % C << " of the chunk; chunk rejected, state unchanged";
     throw std::invalid_argument(o.str());
   }
-  run_cascade(coef_.data(), state_.data(), frame_.data(), C, n_sections_, in, out, frames);
+  double* x = scratch_.data();
+  for (std::size_t n0 = 0; n0 < frames; n0 += block_frames) {
+    const std::size_t nb = std::min(block_frames, frames - n0);
+    for (Group& g : groups_) {
+      const std::size_t L = g.lanes;
+      for (std::size_t n = 0; n < nb; ++n)
+        for (std::size_t l = 0; l < L; ++l) x[n * L + l] = in[(n0 + n) * C + g.channel[l]];
+      run_cascade(L, g.sections, g.coef.data(), g.state.data(), x, x, nb);
+      for (std::size_t n = 0; n < nb; ++n)
+        for (std::size_t l = 0; l < L; ++l) out[(n0 + n) * C + g.channel[l]] = x[n * L + l];
+    }
+  }
 }
 
-void WeightingFilterBank::reset() { std::fill(state_.begin(), state_.end(), 0.0); }
+void WeightingFilterBank::reset() {
+  for (Group& g : groups_) std::fill(g.state.begin(), g.state.end(), 0.0);
+}
 
 }  // namespace twin::metrics

@@ -137,7 +137,8 @@ class WeightingFilter {
   Weighting weighting_;
   double fs_;
   std::vector<Biquad> sections_;
-  std::vector<double> state_;  // 2 per section: s1, s2
+  std::vector<double> coef_;   // (s * 5 + j): b0 b1 b2 a1 a2 of section s
+  std::vector<double> state_;  // (s * 2 + j): s1, s2 of section s
   double valid_up_to_ = 0.0;
   std::string warning_;
   long long processed_ = 0;
@@ -145,9 +146,10 @@ class WeightingFilter {
 
 // Several channels at one rate in lock-step (interleaved frames: x[frame * channels + c]),
 // each with its own weighting: the inner loop runs across channels so the compiler
-// vectorises it on plain x86-64. Channel c's output is bit-identical to a WeightingFilter
-// of the same weighting (a test checks it). Shorter cascades are padded with identity
-// sections, which pass samples through exactly.
+// vectorises it on plain x86-64 (and an AVX2 clone, without FMA, runs where the CPU has
+// it). Channels with the same number of sections run together in groups of 4, 2 and 1
+// lanes, in blocks of 512 frames. Channel c's output is bit-identical to a
+// WeightingFilter of the same weighting (a test checks it).
 class WeightingFilterBank {
  public:
   WeightingFilterBank(std::vector<Weighting> channels, double fs,
@@ -164,11 +166,16 @@ class WeightingFilterBank {
  private:
   std::vector<Weighting> weightings_;
   double fs_;
-  std::size_t n_sections_ = 0;
-  // Section-major, channel-minor: coef_[(s * 5 + k) * C + c], k = b0 b1 b2 a1 a2.
-  std::vector<double> coef_;
-  std::vector<double> state_;  // state_[(s * 2 + j) * C + c]
-  std::vector<double> frame_;  // one frame of scratch
+  std::size_t n_sections_ = 0;  // of the longest cascade
+  static constexpr std::size_t block_frames = 512;
+  struct Group {
+    std::size_t lanes = 0, sections = 0;
+    std::size_t channel[4] = {};  // bank channel of each lane
+    std::vector<double> coef;     // (s * 5 + j) * lanes + l
+    std::vector<double> state;    // (s * 2 + j) * lanes + l
+  };
+  std::vector<Group> groups_;
+  std::vector<double> scratch_;  // block_frames x 4
   std::vector<std::string> warnings_;
 };
 
