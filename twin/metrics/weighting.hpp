@@ -17,9 +17,10 @@
 // bilinear transform pre-warped at its own characteristic frequency (f1, f2, f4, and
 // sqrt(f5 f6) for Hs); the gain K is folded into the first section. Sections run in
 // transposed direct form II in double. Why: measured against matched-z and unwarped
-// bilinear (docs/comfort.md), this keeps every weighting within 0.01 dB of the analog
-// curve up to 31.5 Hz at 1 kHz and is the only one of the three whose pole and zero
-// frequencies are exact. Conditioning at high rates (Wf poles at 0.08 Hz at 25.6 kHz,
+// bilinear over the tolerance mask (docs/comfort.md), it needs the lowest sample rate for
+// every weighting (Wk: 385 Hz against 558 and 832), and at 1 kHz it stays within 0.024 dB
+// of the analog curve up to 31.5 Hz (Wf: up to 10 Hz; above, its f^-4 roll-off turns the
+// bilinear frequency compression into -0.11 dB at 31.5 Hz, at -96 dB of gain). Conditioning at high rates (Wf poles at 0.08 Hz at 25.6 kHz,
 // 2e-5 rad from z = 1) is checked by a test that runs a sine through the filter.
 //
 // Tolerance: the digital response is compared with the analog one against the mask of
