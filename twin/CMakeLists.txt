@@ -33,7 +33,9 @@ if(twin_metrics_sources)
   add_library(twin_metrics ${twin_metrics_sources})
   target_include_directories(twin_metrics PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(twin_metrics PUBLIC Eigen3::Eigen PRIVATE Boost::headers)
-  target_compile_options(twin_metrics PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+  # (-Wno-psabi: GCC notes that 32-byte vector arguments of the always-inlined lane
+  # helpers would change the ABI without AVX; they never cross a call.)
+  target_compile_options(twin_metrics PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3> -Wno-psabi)
 endif()
 
 # twin/plot: report figures (time series, spectra, bands) as PNG or SVG through cairo,

@@ -32,7 +32,9 @@ TEST(MetricsFir, KaiserPassAndStopBands) {
   for (const Case c : {Case{25600, 250, 400, 60, 621}, Case{25600, 50, 80, 60, 3095},
                        Case{1000, 100, 150, 40, 0}}) {
     const FirDesign d = design_lowpass_kaiser(c.fs, c.fp, c.fst, c.A);
-    if (c.taps) EXPECT_EQ(d.taps.size(), c.taps);
+    if (c.taps) {
+      EXPECT_EQ(d.taps.size(), c.taps);
+    }
     ASSERT_EQ(d.taps.size() % 2, 1u);
     double sum = 0;
     for (std::size_t k = 0; k < d.taps.size(); ++k) {
@@ -90,7 +92,9 @@ TEST(MetricsFir, StreamingDelayIsNMinus1Over2AndChunkingIsExact) {
     }
     ASSERT_EQ(na, nb);
     for (std::size_t k = 0; k < na; ++k) ASSERT_EQ(a[k], b[k]) << M << " " << k;
-    if (M == 1) EXPECT_EQ(na, x.size());
+    if (M == 1) {
+      EXPECT_EQ(na, x.size());
+    }
   }
 }
 
