@@ -95,6 +95,21 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
   mass_values_.assign(dense_ ? static_cast<size_t>(n) * n : rowind_.size(), 0.0);
   for (size_t i = 0; i < m_.mass.size(); ++i) scatter(mass_blocks_[i], m_.mass[i].M.data(), 1.0, mass_values_.data());
   for (const auto& c : m_.constraints) constraint_blocks_.push_back(make_block(c->dofs()));
+  jac_row_.clear();
+  jac_dof_.clear();
+  jac_pairs_.clear();
+  for (size_t i = 0; i < cslots_.size(); ++i) {
+    const ConstraintSlot& cs = cslots_[i];
+    const int* slots = constraint_blocks_[i].slot.data();
+    for (int r = 0; r < cs.rows; ++r) {
+      const int first = cs.jac + r * cs.cols;
+      for (int a = 0; a < cs.cols; ++a) {
+        jac_row_.push_back(cs.row + r);
+        jac_dof_.push_back(cs.dofs[a]);
+        for (int c = a; c < cs.cols; ++c) jac_pairs_.push_back({first + a, first + c, slots[a * cs.cols + c], cs.row + r});
+      }
+    }
+  }
   for (const auto& f : m_.forces) force_blocks_.push_back(make_block(f->dofs()));
   std::vector<int> all(static_cast<size_t>(n));
   for (int j = 0; j < n; ++j) all[static_cast<size_t>(j)] = j;
@@ -176,25 +191,20 @@ void System::eval_forces(const EvalContext& x, bool tangents) {
 }
 
 void System::jac_times(const double* v, double* out) const {
-  for (const ConstraintSlot& c : cslots_) {
-    const double* J = jac_.data() + c.jac;
-    for (int r = 0; r < c.rows; ++r, J += c.cols) {
-      double s = 0.0;
-      for (int k = 0; k < c.cols; ++k) s += J[k] * v[c.dofs[k]];
-      out[c.row + r] = s;
-    }
-  }
+  std::fill_n(out, m_.nc, 0.0);
+  const size_t n = jac_.size();
+  const double* J = jac_.data();
+  const int* row = jac_row_.data();
+  const int* dof = jac_dof_.data();
+  for (size_t k = 0; k < n; ++k) out[row[k]] += J[k] * v[dof[k]];
 }
 
 void System::jac_transpose_add(const double* w, double* out) const {
-  for (const ConstraintSlot& c : cslots_) {
-    const double* J = jac_.data() + c.jac;
-    for (int r = 0; r < c.rows; ++r, J += c.cols) {
-      const double wr = w[c.row + r];
-      if (wr == 0.0) continue;
-      for (int k = 0; k < c.cols; ++k) out[c.dofs[k]] += J[k] * wr;
-    }
-  }
+  const size_t n = jac_.size();
+  const double* J = jac_.data();
+  const int* row = jac_row_.data();
+  const int* dof = jac_dof_.data();
+  for (size_t k = 0; k < n; ++k) out[dof[k]] += J[k] * w[row[k]];
 }
 
 namespace {
@@ -261,23 +271,12 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
   else
     for (size_t i = 0; i < nv; ++i) values[i] = cm * mass_values_[i];
   if (cj != 0.0) {
-    for (size_t i = 0; i < cslots_.size(); ++i) {
-      const ConstraintSlot& cs = cslots_[i];
-      const int cols = cs.cols;
-      const double* J = jac_.data() + cs.jac;
-      const double* w = row_weight ? row_weight + cs.row : nullptr;
-      // J^T W J is symmetric: its upper triangle, scattered once per pair.
-      const int* slots = constraint_blocks_[i].slot.data();
-      for (int r = 0; r < cs.rows; ++r) {
-        const double* Jr = J + r * cols;
-        const double wr = cj * (w ? w[r] : 1.0);
-        for (int a = 0; a < cols; ++a) {
-          const double ja = wr * Jr[a];
-          if (ja == 0.0) continue;
-          const int* slot = slots + a * cols;
-          for (int c = a; c < cols; ++c) values[slot[c]] += ja * Jr[c];
-        }
-      }
+    // J^T W J is symmetric: its upper triangle, one pair of entries of a row at a time.
+    const double* J = jac_.data();
+    if (row_weight) {
+      for (const JacPair& p : jac_pairs_) values[p.slot] += cj * row_weight[p.row] * J[p.a] * J[p.c];
+    } else {
+      for (const JacPair& p : jac_pairs_) values[p.slot] += cj * J[p.a] * J[p.c];
     }
   }
   for (size_t i = 0; i < m_.forces.size(); ++i) {

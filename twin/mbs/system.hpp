@@ -76,6 +76,15 @@ class System {
   };
   std::vector<ConstraintSlot> cslots_;
   std::vector<int> rheonomic_;  // constraints with Phi_t (drivers)
+  // Every entry k of jac_ flattened: its row in Phi and its coordinate, so the products
+  // are single loops (the nested loops over blocks of 1 to 4 columns cost more in loop
+  // control than in flops); and the pairs of entries of one row whose product lands in
+  // the upper triangle of Phi_q^T W Phi_q, with the slot it lands in.
+  std::vector<int> jac_row_, jac_dof_;
+  struct JacPair {
+    int a, c, slot, row;  // jac_[a] * jac_[c] * w[row] -> values[slot]
+  };
+  std::vector<JacPair> jac_pairs_;
   std::vector<int> jac_offset_;
   std::vector<double> jac_;
   std::vector<int> force_offset_;  // force i: cols x cols blocks in K_ and C_, cols in Qf_
