@@ -300,6 +300,9 @@ Model planar_zoo() {
   b.add_planar_body("slider", {F, G, H, K}, 1.0, {1.6, -1.0, 0}, 0.1);
   const CoordId th = b.add_angle("theta", VecExpr::fixed({1, 0, 0}), VecExpr::diff(A, O), NAN);
   const CoordId ph = b.add_angle("phi", VecExpr::diff(B, A), VecExpr::diff(C, B), NAN);
+  // From an oblique fixed direction to two moving points (the scalar path of
+  // AngleConstraint with both components of the direction).
+  b.add_angle("psi", VecExpr::fixed({0.6, 0.8, 0}), VecExpr::diff(C, A), NAN);
   const CoordId s = b.add_distance("s", B, F, NAN);
   const double lcb = (Vec3(3.0, 0.2, 0) - Vec3(2.1, 0.9, 0)).norm();
   const CoordId sx = b.add_distance("sx", A, G, NAN, VecExpr::diff(C, B).scale(1.0 / lcb));
@@ -399,10 +402,10 @@ TEST(EngineConstraints, PlanarZooCoversEveryPlanarType) {
   EXPECT_GE(count_of<LinearConstraint>(m), 3);
   EXPECT_GE(count_of<DotConstraint>(m), 5);
   EXPECT_GE(count_of<CrossConstraint>(m, 1), 3);
-  EXPECT_GE(count_of<AngleConstraint>(m), 2);
+  EXPECT_GE(count_of<AngleConstraint>(m), 3);
   EXPECT_GE(count_of<DistanceConstraint>(m), 3);
   EXPECT_EQ(count_of<DriverConstraint>(m), 5);
-  for (const char* l : {"bar 'link' length", "perp", "par", "pol", "angle 'theta'", "angle 'phi'",
+  for (const char* l : {"bar 'link' length", "perp", "par", "pol", "angle 'theta'", "angle 'phi'", "angle 'psi'",
                         "distance 's'", "distance 'sx'", "distance 'sf'", "prism (no rotation)",
                         "prism2 (no rotation)", "drive input"})
     EXPECT_NE(find_constraint(m, l), nullptr) << l;

@@ -129,6 +129,27 @@ void CrossConstraint::jdot_qd(const EvalContext& x, double* out) const {
 // ---- relative angle ------------------------------------------------------------------
 // T = (a x b) . n and D = a . b; Phi = T cos(theta) - D sin(theta).
 void AngleConstraint::evaluate(const EvalContext& x, double* phi, double* jac) const {
+  if (fixed_from_) {
+    const double ax = a_.constant[0], ay = a_.constant[1];
+    double bx = b_.constant[0], by = b_.constant[1];
+    for (const auto& t : b_.terms) {
+      bx += t.s * x.q[t.coord];
+      by += t.s * x.q[t.coord + 1];
+    }
+    double c, s;
+    x.cos_sin(theta_coord_, c, s);
+    const double D = ax * bx + ay * by, T = ax * by - ay * bx;
+    phi[0] = T * c - D * s;
+    if (jac) {
+      const double gx = -c * ay - s * ax, gy = c * ax - s * ay;  // dPhi/db
+      for (const auto& t : b_.terms) {
+        jac[t.col] += t.s * gx;
+        jac[t.col + 1] += t.s * gy;
+      }
+      jac[theta_col_] += -T * s - D * c;
+    }
+    return;
+  }
   const Vec3 a = a_.value(x.q), b = b_.value(x.q);
   double c, s;
   x.cos_sin(theta_coord_, c, s);
@@ -155,6 +176,23 @@ void AngleConstraint::evaluate(const EvalContext& x, double* phi, double* jac) c
 
 void AngleConstraint::jdot_qd(const EvalContext& x, double* out) const {
   // Phi'' minus its terms in second derivatives (those are Phi_q qdd).
+  if (fixed_from_) {  // a constant: its rates vanish, and so do T2 and D2
+    const double ax = a_.constant[0], ay = a_.constant[1];
+    double bx = b_.constant[0], by = b_.constant[1], bdx = 0.0, bdy = 0.0;
+    for (const auto& t : b_.terms) {
+      bx += t.s * x.q[t.coord];
+      by += t.s * x.q[t.coord + 1];
+      bdx += t.s * x.qd[t.coord];
+      bdy += t.s * x.qd[t.coord + 1];
+    }
+    double c, s;
+    x.cos_sin(theta_coord_, c, s);
+    const double thd = x.qd[theta_coord_];
+    const double D = ax * bx + ay * by, T = ax * by - ay * bx;
+    const double Dd = ax * bdx + ay * bdy, Td = ax * bdy - ay * bdx;
+    out[0] = -2.0 * thd * (s * Td + c * Dd) - thd * thd * (T * c - D * s);
+    return;
+  }
   const Vec3 a = a_.value(x.q), b = b_.value(x.q);
   const Vec3 ad = a_.rate(x.qd), bd = b_.rate(x.qd);
   const double thd = x.qd[theta_coord_];

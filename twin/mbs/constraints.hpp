@@ -63,7 +63,10 @@ class CrossConstraint final : public Constraint {
 class AngleConstraint final : public Constraint {
  public:
   AngleConstraint(LocalExpr a, LocalExpr b, std::optional<LocalExpr> n, int theta_col, int theta_coord)
-      : a_(std::move(a)), b_(std::move(b)), n_(std::move(n)), theta_col_(theta_col), theta_coord_(theta_coord) {}
+      : a_(std::move(a)), b_(std::move(b)), n_(std::move(n)), theta_col_(theta_col), theta_coord_(theta_coord) {
+    fixed_from_ = !n_ && a_.dim == 2 && a_.empty() && b_.dim == 2;
+    for (const auto& t : b_.terms) fixed_from_ = fixed_from_ && t.scalar;
+  }
   int rows() const override { return 1; }
   void evaluate(const EvalContext& x, double* phi, double* jac) const override;
   void jdot_qd(const EvalContext& x, double* out) const override;
@@ -72,6 +75,10 @@ class AngleConstraint final : public Constraint {
   LocalExpr a_, b_;
   std::optional<LocalExpr> n_;
   int theta_col_, theta_coord_;
+  // Planar, from a fixed direction (the x axis, say) to a point difference: the common
+  // crank angle, in scalar arithmetic (the general path builds 3-vectors and cross
+  // products, 3 times the instructions).
+  bool fixed_from_ = false;
 };
 
 // Distance coordinate s along an axis: d . n / ln - s = 0 (n of constant length ln), or
