@@ -1,6 +1,7 @@
 #include "twin/mbs/constraints.hpp"
 
 #include <cmath>
+#include <type_traits>
 
 namespace twin::mbs {
 
@@ -49,20 +50,27 @@ DotConstraint::DotConstraint(LocalExpr a, LocalExpr b, double value, bool same)
 
 void DotConstraint::evaluate(const EvalContext& x, double* phi, double* jac) const {
   if (bar_) {
-    const int dim = a_.dim;
-    const double* p0 = x.q + coord0_;
-    const double* p1 = x.q + coord1_;
-    double v[3], sq = 0.0;
-    for (int j = 0; j < dim; ++j) {
-      v[j] = a_.constant[j] + s0_ * p0[j] + s1_ * p1[j];
-      sq += v[j] * v[j];
-    }
-    phi[0] = sq - value_;
-    if (!jac) return;
-    for (int j = 0; j < dim; ++j) {
-      jac[col0_ + j] += 2.0 * s0_ * v[j];
-      jac[col1_ + j] += 2.0 * s1_ * v[j];
-    }
+    // (the dimension as a constant: the loops unroll)
+    auto bar = [&](auto dim_constant) {
+      constexpr int dim = decltype(dim_constant)::value;
+      const double* p0 = x.q + coord0_;
+      const double* p1 = x.q + coord1_;
+      double v[dim], sq = 0.0;
+      for (int j = 0; j < dim; ++j) {
+        v[j] = a_.constant[j] + s0_ * p0[j] + s1_ * p1[j];
+        sq += v[j] * v[j];
+      }
+      phi[0] = sq - value_;
+      if (!jac) return;
+      for (int j = 0; j < dim; ++j) {
+        jac[col0_ + j] += 2.0 * s0_ * v[j];
+        jac[col1_ + j] += 2.0 * s1_ * v[j];
+      }
+    };
+    if (a_.dim == 2)
+      bar(std::integral_constant<int, 2>{});
+    else
+      bar(std::integral_constant<int, 3>{});
     return;
   }
   const Vec3 a = a_.value(x.q);
@@ -81,12 +89,9 @@ void DotConstraint::jdot_qd(const EvalContext& x, double* out) const {
   if (bar_) {
     const double* v0 = x.qd + coord0_;
     const double* v1 = x.qd + coord1_;
-    double sq = 0.0;
-    for (int j = 0; j < a_.dim; ++j) {
-      const double v = s0_ * v0[j] + s1_ * v1[j];
-      sq += v * v;
-    }
-    out[0] = 2.0 * sq;
+    const double vx = s0_ * v0[0] + s1_ * v1[0], vy = s0_ * v0[1] + s1_ * v1[1];
+    const double vz = a_.dim == 3 ? s0_ * v0[2] + s1_ * v1[2] : 0.0;
+    out[0] = 2.0 * (vx * vx + vy * vy + vz * vz);
     return;
   }
   const Vec3 ad = a_.rate(x.qd);

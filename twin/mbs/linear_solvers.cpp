@@ -58,17 +58,28 @@ class DenseSolver final : public SymmetricSolver {
     return true;
   }
   void solve(const double* b, double* x) override {
+    if (x != b) std::copy(b, b + size(), x);
+    substitute(x, 0);
+  }
+  void solve_unit(int k, double* x, int) override {
+    std::fill_n(x, size(), 0.0);
+    x[k] = 1.0;
+    substitute(x, k);
+  }
+
+ private:
+  // x = A^-1 x, where x[i] = 0 for i < first (the forward substitution starts there).
+  void substitute(double* x, int first) {
     const int n = size();
     const double* __restrict l = l_.data();
     const double* __restrict inv_diag = inv_diag_.data();
     double* __restrict xr = x;  // (L and x never overlap)
-    if (x != b) std::copy(b, b + n, x);
     TWIN_UNROLL
-    for (int i = 0; i < n; ++i) {  // L y = b
+    for (int i = first; i < n; ++i) {  // L y = b
       const double* li = l + i * n;
       double s = xr[i];
       TWIN_UNROLL
-      for (int k = 0; k < i; ++k) s -= li[k] * xr[k];
+      for (int k = first; k < i; ++k) s -= li[k] * xr[k];
       xr[i] = s * inv_diag[i];
     }
     TWIN_UNROLL
@@ -79,8 +90,6 @@ class DenseSolver final : public SymmetricSolver {
       for (int k = 0; k < i; ++k) xr[k] -= li[k] * xi;
     }
   }
-
- private:
   int size() const {
     if constexpr (N > 0) return N;
     return n_;

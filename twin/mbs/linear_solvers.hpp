@@ -6,6 +6,7 @@
 //             every row of L), once per model; the numeric LDL^T replays that pattern
 //             without searching it (twin/mbs/linear_solvers.cpp says why it is ours).
 //  - cholmod: CHOLMOD for the numeric factorization too (simplicial LDL^T), to compare.
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -21,6 +22,13 @@ class SymmetricSolver {
   // false and sets *failed_column (the coordinate where positive definiteness was lost).
   virtual bool factorize(int* failed_column) = 0;
   virtual void solve(const double* b, double* x) = 0;  // x = A^-1 b (b and x may alias)
+  // x = A^-1 e_k (a column of the inverse: matrix-R's R = G^-1 B^T). The dense solver
+  // starts the forward substitution at k.
+  virtual void solve_unit(int k, double* x, int n) {
+    std::fill_n(x, n, 0.0);
+    x[k] = 1.0;
+    solve(x, x);
+  }
   virtual double* values() = 0;                         // entries, in the pattern's order
   virtual std::string name() const = 0;
 };

@@ -178,7 +178,7 @@ class MatrixR final : public FormulationBase {
     zd_ = zpred_d_ + (2.0 / dt) * ez_;
     zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
     d.qd.noalias() = R_.lazyProduct(zd_);
-    d.qd += sv_;
+    if (sys_.rheonomic()) d.qd += sv_;
     d.qdd.noalias() = R_.lazyProduct(zdd_);
     d.qdd += s_;
     // R of the last iterate leaves Phi_q qd + Phi_t at ~ update x |qd| at the updated
@@ -249,18 +249,13 @@ class MatrixR final : public FormulationBase {
   void kinematics(Data& d, double t) {
     const EvalContext x0 = ctx(d, d.q, d.qd, t);
     sys_.eval_time_terms(x0);
-    for (size_t k = 0; k < z_idx_.size(); ++k) {
-      e_.setZero();
-      e_[z_idx_[k]] = 1.0;
-      sys_.solve(e_.data(), R_.col(static_cast<Eigen::Index>(k)).data());
-    }
-    sv_.setZero();
+    for (size_t k = 0; k < z_idx_.size(); ++k) sys_.solve_unit(z_idx_[k], R_.col(static_cast<Eigen::Index>(k)).data());
+    d.qd.noalias() = R_.lazyProduct(zd_);
     if (sys_.rheonomic()) {
       c_ = -sys_.phi_t;
       least_squares(c_, sv_);
+      d.qd += sv_;
     }
-    d.qd.noalias() = R_.lazyProduct(zd_);
-    d.qd += sv_;
     const EvalContext x1 = ctx(d, d.q, d.qd, t);
     sys_.eval_jdot(x1);
     c_ = -(sys_.jdot + sys_.phi_tt);

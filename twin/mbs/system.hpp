@@ -52,6 +52,7 @@ class System {
   double mean_mass_diagonal() const;
   Eigen::VectorXd row_norms_squared() const;  // |Phi_q row|^2 from the last Jacobian
   void solve(const double* b, double* x) { solver_->solve(b, x); }
+  void solve_unit(int k, double* x) { solver_->solve_unit(k, x, m_.nq); }
   std::string solver_name() const { return solver_->name(); }
 
   // Results of the stages (sizes nc / nq).
