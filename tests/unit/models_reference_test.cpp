@@ -164,6 +164,39 @@ TEST(ReferenceFiveBar, FormulationsAgreeAtSmallSteps) {
   EXPECT_LT(p.max_violation, 1e-7);
 }
 
+// matrix-R carries the last step's accelerations and contraction into the next step's
+// predictor and first stopping test (FormulationBase::history_weight), so the first
+// update may end a step. A state changed between steps (an observer's correction) must
+// drop that history: run twice side by side, the second time nudging a velocity by
+// 1e-12 rad/s before every step; the nudged run never ends a step at its first update.
+// The two runs stay within the 1e-6 the formulations agree to (both stop within the
+// Newton tolerance, at different iterations; the five-bar amplifies the difference).
+TEST(ReferenceFiveBar, MatrixRDropsItsHistoryWhenTheStateIsChanged) {
+  auto m = load("five_bar.yaml");
+  IntegratorOptions o = options_from(m->solver);
+  o.formulation = Formulation::matrix_r;
+  auto plain = make_integrator(m, o), nudged = make_integrator(m, o);
+  Data a(*m), b(*m);
+  plain->initialize(a);
+  nudged->initialize(b);
+  const int th = m->coordinate_index("theta1");
+  ASSERT_GE(th, 0);
+  const double dt = 2e-3;
+  int single_a = 0, single_b = 0;
+  for (int i = 0; i < 200; ++i) {
+    const StepReport ra = plain->step(a, dt);
+    b.qd[th] += 1e-12;
+    const StepReport rb = nudged->step(b, dt);
+    ASSERT_TRUE(ra.converged && rb.converged) << ra.message << rb.message;
+    single_a += ra.iterations == 1;
+    single_b += rb.iterations == 1;
+  }
+  RecordProperty("steps_ending_at_the_first_update_of_200", single_a);
+  EXPECT_GT(single_a, 10);  // the history works at all
+  EXPECT_EQ(single_b, 0);   // and is dropped when the state was changed
+  EXPECT_LT(max_diff(a, b, m->nq), 1e-6);
+}
+
 TEST(ReferenceFourBar, AssemblesAndRunsWithEveryFormulation) {
   auto m = load("four_bar.yaml");
   for (Formulation f : {Formulation::ali3p, Formulation::matrix_r, Formulation::penalty}) {
