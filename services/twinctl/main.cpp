@@ -1,8 +1,9 @@
-// twinctl: the twin's command-line tool (recordings, sessions; later: simulate, estimate, comfort, ...).
+// twinctl: the twin's command-line tool (recordings, sessions, simulate, comfort, validate).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include "services/twinctl/mcap_commands.hpp"
+#include "services/twinctl/metrics_commands.hpp"
 #include "services/twinctl/simulate_command.hpp"
 
 int main(int argc, char** argv) {
@@ -13,6 +14,7 @@ int main(int argc, char** argv) {
   twin::services::add_mcap_commands(app, exit_code);
   twin::services::add_session_commands(app, exit_code);
   twin::services::add_simulate_command(app, exit_code);
+  twin::services::add_metrics_commands(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
