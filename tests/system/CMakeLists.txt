@@ -5,11 +5,12 @@ set(sys ${CMAKE_CURRENT_SOURCE_DIR})
 set(out ${CMAKE_CURRENT_BINARY_DIR})
 set(sessions ${PROJECT_SOURCE_DIR}/tests/data/f1tenth)
 
-# Domains: 20 + 6 * (hash of the build folder mod 35) + the test's own offset (0-5), so two
-# build trees on one host (a developer's and a clean clone) do not hear each other.
+# Domains: 20 + 8 * (hash of the build folder mod 26) + the test's own offset (0-7), so two
+# build trees on one host (a developer's and a clean clone) do not hear each other
+# (at most 20 + 8 * 25 + 7 = 227, below Fast DDS's limit of 232).
 string(MD5 build_hash "${CMAKE_BINARY_DIR}")
 string(SUBSTRING "${build_hash}" 0 2 build_hash)
-math(EXPR domain_base "20 + 6 * (0x${build_hash} % 35)")
+math(EXPR domain_base "20 + 8 * (0x${build_hash} % 26)")
 function(twin_system_test name offset)
   math(EXPR domain "${domain_base} + ${offset}")
   add_test(NAME system.${name} COMMAND ${ARGN})
@@ -25,3 +26,6 @@ twin_system_test(recorder_stop_and_crash 3 ${sys}/recorder_stop.sh ${sessions}/D
 twin_system_test(live_sources 5 ${sys}/live_sources.sh ${out}/live_sources)
 # twinctl simulate needs no DDS; the offset only keeps the domain scheme uniform.
 twin_system_test(simulate 4 ${sys}/simulate.sh ${out}/simulate)
+twin_system_test(monitor_live_offline 6 ${sys}/monitor_live_offline.sh ${out}/monitor_live_offline)
+# Mostly without DDS (twinctl); twin-monitor stops at its config before joining a domain.
+twin_system_test(monitor_bad_input 7 ${sys}/monitor_bad_input.sh ${out}/monitor_bad_input)
