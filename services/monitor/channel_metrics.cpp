@@ -162,16 +162,19 @@ ComfortChannel::ComfortChannel(const ComfortSetup& setup, double fs)
 
 void ComfortChannel::add(std::span<const double> x, std::vector<double>* weighted) {
   if (x.empty()) return;
-  scratch_.resize(x.size() + 1);
+  const std::size_t bad = m::first_non_finite(x);
+  if (bad < x.size()) throw std::invalid_argument("sample " + std::to_string(bad) + " of the chunk is not finite");
+  if (setup_.settle_offset && !offset_) offset_ = x.front();
+  const double off = offset_.value_or(0.0);
   std::size_t n = x.size();
   if (fir_) {
-    n = fir_->process(x.data(), x.size(), scratch_.data());
+    shifted_.resize(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i) shifted_[i] = x[i] - off;
+    scratch_.resize(x.size() + 1);
+    n = fir_->process(shifted_.data(), x.size(), scratch_.data());
   } else {
-    const std::size_t bad = m::first_non_finite(x);
-    if (bad < x.size()) {
-      throw std::invalid_argument("sample " + std::to_string(bad) + " of the chunk is not finite");
-    }
-    std::copy(x.begin(), x.end(), scratch_.begin());
+    scratch_.resize(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i) scratch_[i] = x[i] - off;
   }
   filter_.process(scratch_.data(), scratch_.data(), n);
   accumulator_.add(scratch_.data(), n);
@@ -192,6 +195,7 @@ nlohmann::json comfort_json(const m::ComfortMetrics& c, const ComfortSetup& setu
       {"axis", setup.axis ? nlohmann::json(m::to_string(*setup.axis)) : nlohmann::json(nullptr)},
       {"axis_factor", setup.k},
       {"weighting_choice", setup.reason},
+      {"settle_offset", setup.settle_offset},
       {"samples", c.samples},
       {"duration_s", c.duration_s},
       {"a_w", c.aw},

@@ -58,6 +58,12 @@ struct ComfortSetup {
   double k = 1.0;                             // axis factor (clause 8.2 table, or given)
   double lowpass_hz = 0.0;                    // 0: no pre-filter
   double tau_s = 1.0;                         // running r.m.s. integration time
+  // Subtract the first sample from every sample before filtering. Every weighting has a
+  // high-pass band limit (zero gain at 0 Hz), so this only removes the start transient
+  // of a filter started at rest on a signal with an offset (gravity on a z axis: a
+  // 9.8 m/s^2 step that would otherwise dominate the first second, and MTVV); it is the
+  // same as starting the filters in their steady state for the first value.
+  bool settle_offset = true;
   std::string point;                          // vector-sum group: "body/location"
   std::string reason;                         // how the weighting was chosen, for reports
 };
@@ -105,6 +111,8 @@ class ComfortChannel {
   metrics::WeightingFilter filter_;
   metrics::ComfortAccumulator accumulator_;
   std::vector<double> scratch_;
+  std::optional<double> offset_;  // the first sample, when settle_offset
+  std::vector<double> shifted_;
 };
 
 // The Kaiser low-pass of the pre-filter: pass band to f_pass, stop band from 1.6 f_pass

@@ -88,6 +88,7 @@ void MonitorEngine::on_catalog(const SessionCatalog& catalog) {
     if (!over.assessment) over.assessment = config_.assessment;
     try {
       ch.setup = choose_comfort_setup(info, over, config_.tau_s);
+      ch.setup->settle_offset = config_.settle_offset;
       if (info.rate_hz > 0) ch.comfort.emplace(*ch.setup, info.rate_hz);
     } catch (const std::invalid_argument& e) {
       refuse(ch, e.what());

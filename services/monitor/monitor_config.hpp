@@ -37,6 +37,7 @@ struct MonitorConfig {
   double idle_timeout_s = 30.0;          // wall s without data ends a session (0: never)
   std::string assessment = "comfort";    // default for every channel
   bool all_accelerations = true;         // comfort for every acceleration channel of the catalog
+  bool settle_offset = true;             // subtract each channel's first sample (ComfortSetup::settle_offset)
   std::vector<ChannelConfig> channels;
   std::vector<PairConfig> pairs;
 

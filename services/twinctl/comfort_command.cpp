@@ -69,6 +69,7 @@ int run_comfort(const ComfortCommandOptions& o) {
     monitor::ComfortSetup setup;
     try {
       setup = monitor::choose_comfort_setup(s.meta, over, o.tau_s);
+      setup.settle_offset = !o.keep_start_transient;
     } catch (const std::invalid_argument& e) {
       throw InputProblem(where + ": " + e.what());
     }

@@ -19,6 +19,7 @@ struct ComfortCommandOptions {
   double lowpass_hz = 0;                    // 0: none
   bool zero_phase = false;                  // low-pass without delay (offline only)
   bool remove_mean = false;
+  bool keep_start_transient = false;        // no settle_offset
   double tau_s = 1.0;
   std::string plot, json;
   std::string unit, time_column, time_unit = "s", topic;

@@ -163,6 +163,8 @@ std::vector<Series> load_series(const std::string& file, const std::vector<std::
       const auto it = slot.find(b->channel);
       if (it == slot.end()) continue;
       Series& s = out[it->second];
+      if (s.t_ns.empty()) s.period_ps = b->period_ps;
+      if (b->values.size() > 1 && b->period_ps != s.period_ps) s.period_ps = 0;
       for (std::size_t k = 0; k < b->values.size(); ++k) {
         s.t_ns.push_back(b->time_at(k));
         s.v.push_back(b->values[k]);
@@ -218,6 +220,7 @@ double series_rate(const Series& s, double requested) {
     return requested;
   }
   if (s.rate_hz > 0) return s.rate_hz;
+  if (s.period_ps > 0) return 1e12 / static_cast<double>(s.period_ps);  // uniform batches: the exact period
   // Uniform within 1 % of the mean step.
   for (std::size_t i = 1; i < s.t_ns.size(); ++i) {
     const double dt = static_cast<double>(s.t_ns[i] - s.t_ns[i - 1]) * 1e-9;

@@ -40,6 +40,7 @@ struct Series {
   std::vector<std::int64_t> t_ns;  // source time of each sample
   std::vector<double> v;           // SI
   double rate_hz = 0.0;            // nominal (manifest) or from the times; 0: irregular
+  std::int64_t period_ps = 0;      // > 0 when every batch was uniform with this period (ps)
   double time_s(std::size_t i) const { return static_cast<double>(t_ns[i] - t_ns.front()) * 1e-9; }
 };
 

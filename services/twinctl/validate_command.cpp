@@ -262,7 +262,8 @@ int run_validate(const ValidateCommandOptions& o) {
           bx.line(tail(sm.frequency), tail(sm.value), {.label = "measured", .color = p::Color::rgb(0x1f77b4)});
           bx.line(tail(sc.frequency), tail(sc.value), {.label = "model", .color = p::Color::rgb(0xd62728)});
           bx.set_xscale(p::Scale::log10).set_yscale(p::Scale::log10).set_xlabel("frequency [Hz]");
-          bx.set_ylabel(o.spectrum == "amplitude" ? "amplitude" : "PSD [unit^2/Hz]");
+          const std::string u = j["unit"].get<std::string>().empty() ? "unit" : j["unit"].get<std::string>();
+          bx.set_ylabel(o.spectrum == "amplitude" ? "amplitude [" + u + "]" : "PSD [(" + u + ")^2/Hz]");
           const fs::path sp = with_suffix(base, "_spectrum");
           sf.save(sp);
           plots.push_back(sp.string());
@@ -301,7 +302,8 @@ void add_metrics_commands(CLI::App& app, int& exit_code) {
       "the ratios that say whether the additional methods apply, the Annex C band, the weighting's validity at\n"
       "the channel's rate; plots of the signal and its spectrum. FILE: a session manifest (.yaml; the column is a\n"
       "channel name) or a plain .csv (header, time column), .mat (variables) or .mcap (JSON, --topic). Same code\n"
-      "as twin-monitor: without --from/--to, --zero-phase and --remove-mean the numbers equal its final summary.\n"
+      "as twin-monitor: without --from/--to, --zero-phase, --remove-mean and --keep-start-transient the numbers\n"
+      "equal its final summary.\n"
       "Bad input (NaN, a gap in time, a rate too low for the weighting) is refused: exit 2, naming file, column\n"
       "and line or index.\n\n"
       "Example: twinctl comfort run.yaml --column seat.acc.z --plot seat.png --json seat.json");
@@ -323,6 +325,9 @@ void add_metrics_commands(CLI::App& app, int& exit_code) {
                       "twin-monitor (lags by its delay) unless --zero-phase");
   comfort->add_flag("--zero-phase", c.zero_phase, "the low-pass without delay (whole record, offline only)");
   comfort->add_flag("--remove-mean", c.remove_mean, "subtract the span's mean before weighting");
+  comfort->add_flag("--keep-start-transient", c.keep_start_transient,
+                    "start the filters at rest on the first sample (default: its value is subtracted first, which "
+                    "removes the start transient of an offset such as gravity; as twin-monitor's settle_offset)");
   comfort->add_option("--tau", c.tau_s, "running r.m.s. integration time, s")->capture_default_str();
   comfort->add_option("--plot", c.plot,
                       "figure of the raw and weighted signal with the running r.m.s. (OUT.png or .svg), and "
