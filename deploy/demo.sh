@@ -28,23 +28,35 @@ trap cleanup EXIT
 
 step() { printf '\n== %s\n' "$*"; }
 
-step "1/4 $(basename "$manifest") -> twin-ingest (speed $speed) -> DDS -> twin-record -> session.mcap"
+step "1/5 $(basename "$manifest") -> twin-ingest (speed $speed) -> DDS -> twin-record -> session.mcap"
 "$bin/twin-record" --out "$out/session.mcap" --exit-on-end --summary-json "$out/record1.json" &
 pids+=($!)
 "$bin/twin-ingest" "$manifest" --speed "$speed" --wait-subscribers 1 --summary-json "$out/ingest1.json"
 wait "${pids[0]}"
 
-step "2/4 session.mcap -> twin-ingest --from (speed $speed) -> DDS -> twin-record -> replay.mcap"
+step "2/5 session.mcap -> twin-ingest --from (speed $speed) -> DDS -> twin-record -> replay.mcap"
 "$bin/twin-record" --out "$out/replay.mcap" --exit-on-end --summary-json "$out/record2.json" &
 pids+=($!)
 "$bin/twin-ingest" --from "$out/session.mcap" --speed "$speed" --wait-subscribers 1 --summary-json "$out/ingest2.json"
 wait "${pids[1]}"
 
-step "3/4 the two recordings, message by message"
+step "3/5 the two recordings, message by message"
 "$bin/twinctl" mcap compare "$out/session.mcap" "$out/replay.mcap"
 "$bin/twinctl" mcap info "$out/session.mcap"
 
-step "4/4 examples/models/five_bar.yaml -> twinctl simulate (ALI3-P, 2 ms, 5 s) -> five_bar.csv, five_bar.mcap"
+step "4/5 examples/models/five_bar.yaml -> twinctl simulate (ALI3-P, 2 ms, 5 s) -> five_bar.csv, five_bar.mcap"
 "$bin/twinctl" simulate "$root/examples/models/five_bar.yaml" --duration 5 --dt 2e-3 --out "$out/five_bar.csv"
 "$bin/twinctl" simulate "$root/examples/models/five_bar.yaml" --duration 5 --dt 2e-3 --out "$out/five_bar.mcap" --quiet
-printf '\nRecordings in %s (open them in Foxglove: File > Open local file).\n' "$out"
+step "5/5 a synthetic 25.6 kHz ride (3 triaxial accelerometers, 10 s) -> twin-ingest -> twin-monitor; twinctl comfort with plots"
+"$bin/make_highrate_session" --out "$out/ride" --name ride --duration 10 >/dev/null
+"$bin/twin-monitor" --exit-on-end --summary-json "$out/ride_monitor.json" &
+pids+=($!)
+"$bin/twin-ingest" "$out/ride/ride.yaml" --speed "$speed" --wait-subscribers 1 --summary-json "$out/ingest3.json"
+wait "${pids[2]}"
+"$bin/twinctl" comfort "$out/ride/ride.yaml" --column footrest.acc.z --plot "$out/ride_footrest_z.png" \
+  --json "$out/ride_footrest_z.json"
+printf 'footrest z (offline, equal to the monitor'"'"'s final summary in ride_monitor.json): '
+grep -o '"a_w": [0-9.e-]*' "$out/ride_footrest_z.json" || true
+printf '\nRecordings in %s (open them in Foxglove: File > Open local file); comfort plots\n' "$out"
+printf 'ride_footrest_z.png and ride_footrest_z_spectrum.png.\n'
+
