@@ -47,3 +47,23 @@ if(twin_plot_sources)
   target_include_directories(twin_plot PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(twin_plot PRIVATE PkgConfig::CAIRO)
 endif()
+
+# twin/tire: tire force models (TMeasy, Magic Formula from .tir files), as functions of
+# slip, load and camber; the multibody force elements that use them come with the models.
+file(GLOB twin_tire_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tire/*.cpp)
+if(twin_tire_sources)
+  add_library(twin_tire ${twin_tire_sources})
+  target_include_directories(twin_tire PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(twin_tire PUBLIC Eigen3::Eigen)
+  target_compile_options(twin_tire PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+endif()
+
+# twin/road: road surfaces behind one height/normal/friction query (flat, profile tables,
+# ISO 8608 random profiles, OpenCRG, triangle meshes with a spatial index).
+file(GLOB twin_road_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/road/*.cpp)
+if(twin_road_sources)
+  add_library(twin_road ${twin_road_sources})
+  target_include_directories(twin_road PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(twin_road PUBLIC Eigen3::Eigen)
+  target_compile_options(twin_road PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+endif()
