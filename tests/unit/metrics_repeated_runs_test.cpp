@@ -11,19 +11,13 @@
 
 #include "twin/metrics/repeated_runs.hpp"
 
+#include "test_support.hpp"
+
 namespace twin::metrics {
 namespace {
 
-template <class F>
-void expect_refusal(F&& fn, std::initializer_list<std::string> fragments) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    const std::string msg = e.what();
-    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << msg;
-  }
-}
+using twin::test::expect_refusal;
+
 
 // y = f(x) + offset on x = x0, x0 + dx, ..., x1.
 RunSeries line_run(std::string name, double x0, double x1, double dx, double slope, double offset,

@@ -13,21 +13,15 @@
 
 #include "twin/metrics/spectrum.hpp"
 
+#include "test_support.hpp"
+
 namespace twin::metrics {
 namespace {
 
+using twin::test::expect_refusal;
+
 constexpr double pi = std::numbers::pi;
 
-template <class F>
-void expect_refusal(F&& fn, std::initializer_list<std::string> fragments) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    const std::string msg = e.what();
-    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << msg;
-  }
-}
 
 std::vector<double> white_noise(std::size_t n, double sigma, std::uint64_t seed) {
   std::mt19937_64 rng(seed);

@@ -12,8 +12,12 @@
 
 #include "twin/metrics/validation.hpp"
 
+#include "test_support.hpp"
+
 namespace twin::metrics {
 namespace {
+
+using twin::test::expect_refusal;
 
 constexpr double pi = std::numbers::pi;
 
@@ -27,17 +31,6 @@ std::vector<double> sine(double fs, int periods, double phase_deg = 0.0, double 
   return v;
 }
 
-// Expects fn() to throw std::invalid_argument whose message contains every fragment.
-template <class F>
-void expect_refusal(F&& fn, std::initializer_list<std::string> fragments) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception";
-  } catch (const std::invalid_argument& e) {
-    const std::string msg = e.what();
-    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << msg;
-  }
-}
 
 TEST(metrics_validation, ScaledModelGivesTheAcceptanceValues) {
   const auto m = sine(1000.0, 3, 10.0);
