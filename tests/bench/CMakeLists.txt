@@ -10,6 +10,8 @@
 #                          (five-bar, Andrews, N-four-bar N = 10/40/160; ALI3-P, matrix-R, penalty)
 #   bench_metrics          Google Benchmark: ISO 2631-1 weighting and reduction of
 #                          9 channels at 25.6 kHz (real-time factor)
+#   bench_road             Google Benchmark: ns per road query (flat, profile, ISO 8608,
+#                          OpenCRG, 100k-triangle mesh) and mesh closest-point queries
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(make_highrate_session make_highrate_session.cpp)
@@ -41,7 +43,13 @@ if(benchmark_FOUND AND TARGET twin_metrics AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR
   target_link_libraries(bench_metrics PRIVATE twin_metrics benchmark::benchmark)
 endif()
 
-foreach(t bench_mbs bench_metrics make_highrate_session dds_latency proto_async_record bench_serialization)
+if(benchmark_FOUND AND TARGET twin_road AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_road.cpp)
+  add_executable(bench_road bench_road.cpp)
+  target_link_libraries(bench_road PRIVATE twin_road benchmark::benchmark)
+  target_compile_definitions(bench_road PRIVATE TWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
+foreach(t bench_mbs bench_metrics bench_road make_highrate_session dds_latency proto_async_record bench_serialization)
   if(TARGET ${t})
     set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   endif()

@@ -286,7 +286,7 @@ MeshSurface::MeshSurface(TriangleMesh mesh, const MeshOptions& options)
     bounds_.x_max = std::max(bounds_.x_max, box[2]);
     bounds_.y_max = std::max(bounds_.y_max, box[3]);
   }
-  cell_ = options.cell_size > 0.0 ? options.cell_size : 2.0 * size_sum / static_cast<double>(tris_.size());
+  cell_ = options.cell_size > 0.0 ? options.cell_size : size_sum / static_cast<double>(tris_.size());
   if (!(cell_ > 0.0)) cell_ = 1.0;
   // Keep the grid at most ~4 cells per triangle (a mesh with one huge triangle).
   const double area = (bounds_.x_max - bounds_.x_min + cell_) * (bounds_.y_max - bounds_.y_min + cell_);

@@ -42,8 +42,8 @@ TriangleMesh load_obj(const std::string& path);
 TriangleMesh load_ply(const std::string& path);
 
 struct MeshOptions {
-  double cell_size = 0.0;  // m, edge of the bin grid's cells; 0: 2 x the mean x-y
-                           // bounding-box size of the triangles
+  double cell_size = 0.0;  // m, edge of the bin grid's cells; 0: the mean x-y
+                           // bounding-box size of the triangles (fastest in bench_road)
   double mu = 1.0;         // friction scale of the whole mesh
 };
 
