@@ -54,7 +54,8 @@ file(GLOB twin_tire_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tire/*
 if(twin_tire_sources)
   add_library(twin_tire ${twin_tire_sources})
   target_include_directories(twin_tire PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(twin_tire PUBLIC Eigen3::Eigen)
+  # yaml-cpp: the TMeasy parameter files (privately: no YAML in the public headers).
+  target_link_libraries(twin_tire PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
   target_compile_options(twin_tire PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
 endif()
 
