@@ -93,7 +93,7 @@ class Reader {
     c.s_slide = pair(n, what, "s_slide");
     c.f_slide = pair(n, what, "f_slide");
     for (int i = 0; i < 2; ++i) {
-      const std::string at = "[" + std::to_string(i) + "]";
+      const std::string at = std::string("[").append(std::to_string(i)).append("]");
       if (!(c.s_slide[i] > c.s_max[i])) {
         fail(n["s_slide"][i], what + ".s_slide" + at, "s_slide: must be > s_max");
       }
