@@ -225,4 +225,71 @@ TEST(metrics_validation, ResampleLinear) {
 }
 
 }  // namespace
+// The streaming accumulator equals compare() to 1e-12 (relative; absolute near zero) on
+// seeded series, with an offset, for every normaliser, fed one pair or a span at a time.
+TEST(metrics_validation, AccumulatorEqualsCompare) {
+  std::mt19937_64 rng(20261216);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (const double offset : {0.0, 9.80665, 1000.0}) {
+    const std::size_t n = 200000;
+    std::vector<double> m(n), c(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double t = static_cast<double>(i) / 1000.0;
+      m[i] = offset + std::sin(2 * pi * 3 * t) + 0.3 * g(rng);
+      c[i] = offset * 1.01 + 1.05 * std::sin(2 * pi * 3 * t - 0.1) + 0.2 * g(rng);
+    }
+    for (const auto norm : {Normaliser::range, Normaliser::rms, Normaliser::abs_mean}) {
+      if (offset == 0.0 && norm == Normaliser::abs_mean) continue;
+      const CompareOptions opt{norm};
+      const auto ref = compare(m, c, opt);
+      ValidationAccumulator one, span;
+      for (std::size_t i = 0; i < n; ++i) one.add(m[i], c[i]);
+      span.add(std::span<const double>(m).first(n / 3), std::span<const double>(c).first(n / 3));
+      span.add(std::span<const double>(m).subspan(n / 3), std::span<const double>(c).subspan(n / 3));
+      for (const auto* acc : {&one, &span}) {
+        const auto r = acc->metrics(opt);
+        ASSERT_EQ(r.samples, ref.samples);
+        const auto near = [](double a, double b, const char* what) {
+          EXPECT_LE(std::abs(a - b), 1e-12 * std::max(1.0, std::abs(b))) << what << ": " << a << " vs " << b;
+        };
+        near(r.mean_error, ref.mean_error, "mean_error");
+        EXPECT_EQ(r.max_abs_error, ref.max_abs_error);
+        near(r.rmse, ref.rmse, "rmse");
+        near(r.nrmse, ref.nrmse, "nrmse");
+        near(r.normaliser_value, ref.normaliser_value, "normaliser");
+        near(r.theil_u, ref.theil_u, "theil_u");
+        near(r.theil_um, ref.theil_um, "theil_um");
+        near(r.theil_us, ref.theil_us, "theil_us");
+        near(r.theil_uc, ref.theil_uc, "theil_uc");
+        near(r.psi_mm / n, ref.psi_mm / n, "psi_mm");
+        near(r.psi_cc / n, ref.psi_cc / n, "psi_cc");
+        near(r.psi_mc / n, ref.psi_mc / n, "psi_mc");
+        near(r.sg_magnitude, ref.sg_magnitude, "sg_m");
+        near(r.sg_phase, ref.sg_phase, "sg_p");
+        near(r.sg_combined, ref.sg_combined, "sg_c");
+        near(r.russell_magnitude, ref.russell_magnitude, "rm");
+        near(r.russell_phase, ref.russell_phase, "rp");
+        near(r.russell_comprehensive, ref.russell_comprehensive, "rc");
+        near(r.pearson_r, ref.pearson_r, "pearson");
+      }
+    }
+  }
+}
+
+TEST(metrics_validation, AccumulatorRefusesAsCompare) {
+  ValidationAccumulator a;
+  EXPECT_THROW(a.metrics(), std::invalid_argument);  // fewer than 2
+  a.add(0.0, 1.0);
+  EXPECT_THROW(a.add(std::nan(""), 1.0), std::invalid_argument);
+  EXPECT_EQ(a.samples(), 1u);
+  a.add(0.0, 2.0);
+  expect_refusal([&] { a.metrics(); }, {"zero energy"});
+  ValidationAccumulator k;
+  k.add(1.0, 1.0);
+  k.add(1.0, 2.0);
+  expect_refusal([&] { k.metrics(); }, {"constant"});
+  const auto r = k.metrics({Normaliser::rms});
+  EXPECT_TRUE(std::isnan(r.pearson_r));
+}
+
 }  // namespace twin::metrics

@@ -120,6 +120,103 @@ std::string to_string(Normaliser n) {
   return "unknown";
 }
 
+namespace {
+
+// What compare() and ValidationAccumulator both reduce a pair of traces to.
+struct Moments {
+  std::size_t n = 0;
+  double sum_m = 0, sum_c = 0;           // for the means
+  double smm = 0, scc = 0, smc = 0;      // raw second moments (psi)
+  double see = 0, se = 0;                // errors
+  double dmm = 0, dcc = 0, dmc = 0;      // centred sums: sum (m - mbar)^2, ...
+  double max_abs = 0, mmin = 0, mmax = 0;
+};
+
+ValidationMetrics finish(const Moments& mo, const CompareOptions& options, std::string_view ctx) {
+  const std::size_t n = mo.n;
+  const double nd = static_cast<double>(n);
+  const double mbar = mo.sum_m / nd, cbar = mo.sum_c / nd;
+  const double mmin = mo.mmin, mmax = mo.mmax;
+
+  ValidationMetrics r;
+  r.samples = n;
+  r.psi_mm = mo.smm;
+  r.psi_cc = mo.scc;
+  r.psi_mc = mo.smc;
+  if (!(r.psi_mm > 0.0)) {
+    fail(ctx, "the measured trace has zero energy (all samples are 0): the normalised metrics "
+              "(Sprague-Geers, Russell, Theil, NRMSE) are relative to it and undefined");
+  }
+  const double mse = mo.see / nd;
+  r.mean_error = mo.se / nd;
+  r.max_abs_error = mo.max_abs;
+  r.rmse = std::sqrt(mse);
+
+  r.normaliser = options.normaliser;
+  switch (options.normaliser) {
+    case Normaliser::range: r.normaliser_value = mmax - mmin; break;
+    case Normaliser::rms: r.normaliser_value = std::sqrt(r.psi_mm / nd); break;
+    case Normaliser::abs_mean: r.normaliser_value = std::abs(mbar); break;
+  }
+  // Zero, or a round-off residue of it (the mean of a sampled sine is 1e-17, not 0).
+  const double max_abs_m = std::max(std::abs(mmin), std::abs(mmax));
+  if (!(r.normaliser_value > 1e-12 * max_abs_m)) {
+    fail(ctx, "the NRMSE normaliser '" + to_string(options.normaliser) +
+                  "' of the measured trace is zero" +
+                  (options.normaliser == Normaliser::range ? " (the measured trace is constant)"
+                                                           : " (the measured mean is zero)") +
+                  "; choose another Normaliser");
+  }
+  r.nrmse = r.rmse / r.normaliser_value;
+
+  // Theil. The denominator is > 0 since psi_mm > 0.
+  r.theil_u = r.rmse / (std::sqrt(r.psi_mm / nd) + std::sqrt(r.psi_cc / nd));
+  const double var_m = std::max(0.0, mo.dmm / nd), var_c = std::max(0.0, mo.dcc / nd);
+  const double s_m = std::sqrt(var_m), s_c = std::sqrt(var_c);
+  const double cov = mo.dmc / nd;
+  if (mse > 0.0) {
+    // MSE = (cbar - mbar)^2 + (s_c - s_m)^2 + 2 (s_c s_m - cov) holds exactly in real
+    // arithmetic; each part is divided by the directly summed MSE, so UM + US + UC = 1
+    // checks the moments (tests/unit/metrics_validation_test.cpp).
+    r.theil_um = (cbar - mbar) * (cbar - mbar) / mse;
+    r.theil_us = (s_c - s_m) * (s_c - s_m) / mse;
+    r.theil_uc = 2.0 * (s_c * s_m - cov) / mse;
+  } else {
+    r.theil_um = r.theil_us = r.theil_uc = nan_v;
+    r.undefined.push_back("theil_um/us/uc: model equals measured (MSE = 0), nothing to split");
+  }
+
+  // Sprague-Geers and Russell.
+  r.sg_magnitude = std::sqrt(r.psi_cc / r.psi_mm) - 1.0;
+  if (r.psi_cc > 0.0) {
+    const double ratio = r.psi_mc / std::sqrt(r.psi_mm * r.psi_cc);
+    r.sg_phase = phase_of(ratio);
+    r.sg_combined = std::hypot(r.sg_magnitude, r.sg_phase);
+    const double mr = (r.psi_cc - r.psi_mm) / std::sqrt(r.psi_mm * r.psi_cc);
+    r.russell_magnitude = std::copysign(std::log10(1.0 + std::abs(mr)), mr);
+    r.russell_phase = r.sg_phase;
+    r.russell_comprehensive = std::sqrt(std::numbers::pi / 4.0 *
+                                        (r.russell_magnitude * r.russell_magnitude +
+                                         r.russell_phase * r.russell_phase));
+  } else {
+    r.sg_phase = r.sg_combined = nan_v;
+    r.russell_magnitude = r.russell_phase = r.russell_comprehensive = nan_v;
+    r.undefined.push_back("sg_phase, sg_combined: the model trace has zero energy");
+    r.undefined.push_back("russell_*: the model trace has zero energy");
+  }
+
+  if (var_m > 0.0 && var_c > 0.0) {
+    r.pearson_r = std::clamp(cov / (s_m * s_c), -1.0, 1.0);
+  } else {
+    r.pearson_r = nan_v;
+    r.undefined.push_back(std::string("pearson_r: the ") +
+                          (var_m > 0.0 ? "model" : "measured") + " trace is constant");
+  }
+  return r;
+}
+
+}  // namespace
+
 ValidationMetrics compare(std::span<const double> measured, std::span<const double> model,
                           const CompareOptions& options) {
   constexpr std::string_view ctx = "twin::metrics::compare";
@@ -164,82 +261,83 @@ ValidationMetrics compare(std::span<const double> measured, std::span<const doub
     dmc.add(dm * dc);
     max_abs = std::max(max_abs, std::abs(e));
   }
+  Moments mo;
+  mo.n = n;
+  mo.sum_m = sm.value();
+  mo.sum_c = sc.value();
+  mo.smm = smm.value();
+  mo.scc = scc.value();
+  mo.smc = smc.value();
+  mo.see = see.value();
+  mo.se = se.value();
+  mo.dmm = dmm.value();
+  mo.dcc = dcc.value();
+  mo.dmc = dmc.value();
+  mo.max_abs = max_abs;
+  mo.mmin = mmin;
+  mo.mmax = mmax;
+  return finish(mo, options, ctx);
+}
 
-  ValidationMetrics r;
-  r.samples = n;
-  r.psi_mm = smm.value();
-  r.psi_cc = scc.value();
-  r.psi_mc = smc.value();
-  if (!(r.psi_mm > 0.0)) {
-    fail(ctx, "the measured trace has zero energy (all samples are 0): the normalised metrics "
-              "(Sprague-Geers, Russell, Theil, NRMSE) are relative to it and undefined");
+void ValidationAccumulator::add(double m, double c) {
+  if (!std::isfinite(m) || !std::isfinite(c)) {
+    const double v = std::isfinite(m) ? c : m;
+    const char* kind = std::isnan(v) ? "NaN" : (v > 0 ? "+Inf" : "-Inf");
+    fail("ValidationAccumulator", std::string(std::isfinite(m) ? "model" : "measured") + " sample " +
+                                      std::to_string(n_) + " is " + kind);
   }
-  const double mse = see.value() / nd;
-  r.mean_error = se.value() / nd;
-  r.max_abs_error = max_abs;
-  r.rmse = std::sqrt(mse);
+  if (n_ == 0) km_ = m, kc_ = c, mmin_ = m, mmax_ = m;
+  ++n_;
+  const double e = c - m, dm = m - km_, dc = c - kc_;
+  sm_.add(m);
+  sc_.add(c);
+  smm_.add(m * m);
+  scc_.add(c * c);
+  smc_.add(m * c);
+  se_.add(e);
+  see_.add(e * e);
+  sdm_.add(dm);
+  sdc_.add(dc);
+  sdmm_.add(dm * dm);
+  sdcc_.add(dc * dc);
+  sdmc_.add(dm * dc);
+  mmin_ = std::min(mmin_, m);
+  mmax_ = std::max(mmax_, m);
+  max_abs_ = std::max(max_abs_, std::abs(e));
+}
 
-  r.normaliser = options.normaliser;
-  switch (options.normaliser) {
-    case Normaliser::range: r.normaliser_value = mmax - mmin; break;
-    case Normaliser::rms: r.normaliser_value = std::sqrt(r.psi_mm / nd); break;
-    case Normaliser::abs_mean: r.normaliser_value = std::abs(mbar); break;
+void ValidationAccumulator::add(std::span<const double> measured, std::span<const double> model) {
+  constexpr std::string_view ctx = "ValidationAccumulator";
+  if (measured.size() != model.size()) {
+    fail(ctx, "measured has " + std::to_string(measured.size()) + " samples, model " +
+                  std::to_string(model.size()));
   }
-  // Zero, or a round-off residue of it (the mean of a sampled sine is 1e-17, not 0).
-  const double max_abs_m = std::max(std::abs(mmin), std::abs(mmax));
-  if (!(r.normaliser_value > 1e-12 * max_abs_m)) {
-    fail(ctx, "the NRMSE normaliser '" + to_string(options.normaliser) +
-                  "' of the measured trace is zero" +
-                  (options.normaliser == Normaliser::range ? " (the measured trace is constant)"
-                                                           : " (the measured mean is zero)") +
-                  "; choose another Normaliser");
-  }
-  r.nrmse = r.rmse / r.normaliser_value;
+  check_finite(measured, "measured", ctx);
+  check_finite(model, "model", ctx);
+  for (std::size_t i = 0; i < measured.size(); ++i) add(measured[i], model[i]);
+}
 
-  // Theil. The denominator is > 0 since psi_mm > 0.
-  r.theil_u = r.rmse / (std::sqrt(r.psi_mm / nd) + std::sqrt(r.psi_cc / nd));
-  const double var_m = dmm.value() / nd, var_c = dcc.value() / nd;
-  const double s_m = std::sqrt(var_m), s_c = std::sqrt(var_c);
-  const double cov = dmc.value() / nd;
-  if (mse > 0.0) {
-    // MSE = (cbar - mbar)^2 + (s_c - s_m)^2 + 2 (s_c s_m - cov) holds exactly in real
-    // arithmetic; each part is divided by the directly summed MSE, so UM + US + UC = 1
-    // checks the moments (tests/unit/metrics_validation_test.cpp).
-    r.theil_um = (cbar - mbar) * (cbar - mbar) / mse;
-    r.theil_us = (s_c - s_m) * (s_c - s_m) / mse;
-    r.theil_uc = 2.0 * (s_c * s_m - cov) / mse;
-  } else {
-    r.theil_um = r.theil_us = r.theil_uc = nan_v;
-    r.undefined.push_back("theil_um/us/uc: model equals measured (MSE = 0), nothing to split");
-  }
-
-  // Sprague-Geers and Russell.
-  r.sg_magnitude = std::sqrt(r.psi_cc / r.psi_mm) - 1.0;
-  if (r.psi_cc > 0.0) {
-    const double ratio = r.psi_mc / std::sqrt(r.psi_mm * r.psi_cc);
-    r.sg_phase = phase_of(ratio);
-    r.sg_combined = std::hypot(r.sg_magnitude, r.sg_phase);
-    const double mr = (r.psi_cc - r.psi_mm) / std::sqrt(r.psi_mm * r.psi_cc);
-    r.russell_magnitude = std::copysign(std::log10(1.0 + std::abs(mr)), mr);
-    r.russell_phase = r.sg_phase;
-    r.russell_comprehensive = std::sqrt(std::numbers::pi / 4.0 *
-                                        (r.russell_magnitude * r.russell_magnitude +
-                                         r.russell_phase * r.russell_phase));
-  } else {
-    r.sg_phase = r.sg_combined = nan_v;
-    r.russell_magnitude = r.russell_phase = r.russell_comprehensive = nan_v;
-    r.undefined.push_back("sg_phase, sg_combined: the model trace has zero energy");
-    r.undefined.push_back("russell_*: the model trace has zero energy");
-  }
-
-  if (var_m > 0.0 && var_c > 0.0) {
-    r.pearson_r = std::clamp(cov / (s_m * s_c), -1.0, 1.0);
-  } else {
-    r.pearson_r = nan_v;
-    r.undefined.push_back(std::string("pearson_r: the ") +
-                          (var_m > 0.0 ? "model" : "measured") + " trace is constant");
-  }
-  return r;
+ValidationMetrics ValidationAccumulator::metrics(const CompareOptions& options) const {
+  constexpr std::string_view ctx = "twin::metrics::ValidationAccumulator";
+  if (n_ < 2) fail(ctx, "the series have " + std::to_string(n_) + " samples; at least 2 are needed");
+  const double nd = static_cast<double>(n_);
+  Moments mo;
+  mo.n = n_;
+  mo.sum_m = sm_.value();
+  mo.sum_c = sc_.value();
+  mo.smm = smm_.value();
+  mo.scc = scc_.value();
+  mo.smc = smc_.value();
+  mo.see = see_.value();
+  mo.se = se_.value();
+  const double dm = sdm_.value(), dc = sdc_.value();
+  mo.dmm = sdmm_.value() - dm * dm / nd;
+  mo.dcc = sdcc_.value() - dc * dc / nd;
+  mo.dmc = sdmc_.value() - dm * dc / nd;
+  mo.max_abs = max_abs_;
+  mo.mmin = mmin_;
+  mo.mmax = mmax_;
+  return finish(mo, options, ctx);
 }
 
 ValidationMetrics compare(std::span<const double> time, std::span<const double> measured,

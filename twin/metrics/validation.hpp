@@ -140,6 +140,34 @@ struct ValidationMetrics {
 ValidationMetrics compare(std::span<const double> measured, std::span<const double> model,
                           const CompareOptions& options = {});
 
+// Streaming form of compare(): aligned pairs (measured, model) are added one at a time,
+// and metrics() at any time gives what compare() gives on everything added so far, in
+// O(1) time and memory. The sums are compensated (CompensatedSum): n, sum m, sum c,
+// sum m^2, sum c^2, sum m c, sum e, sum e^2, and the centred moments from sums of the
+// deviations from the first pair (d_m = m - m_1, d_c = c - c_1: sum d, sum d^2, sum d_m d_c,
+// so an offset much larger than the signal does not cancel the digits), max |e|, min and
+// max of m. Equal to compare() to round-off (tests/unit/metrics_validation_test.cpp: 1e-12
+// relative on seeded series); the differences are in the last digits of the centred
+// moments (one pass about m_1 against compare()'s second pass about the mean).
+class ValidationAccumulator {
+ public:
+  // Throws std::invalid_argument "ValidationAccumulator: measured sample N is NaN" (or
+  // the model's, or +Inf/-Inf) and adds nothing.
+  void add(double measured, double model);
+  void add(std::span<const double> measured, std::span<const double> model);  // same length, all checked first
+  std::size_t samples() const { return n_; }
+  // As compare() on the pairs added; throws as compare() (fewer than 2 pairs, zero
+  // energy, zero normaliser).
+  ValidationMetrics metrics(const CompareOptions& options = {}) const;
+  void reset() { *this = ValidationAccumulator{}; }
+
+ private:
+  std::size_t n_ = 0;
+  double km_ = 0.0, kc_ = 0.0;  // the first pair
+  CompensatedSum sm_, sc_, smm_, scc_, smc_, se_, see_, sdm_, sdc_, sdmm_, sdcc_, sdmc_;
+  double mmin_ = 0.0, mmax_ = 0.0, max_abs_ = 0.0;
+};
+
 // As above, after checking the common time base (s): same length as the series, strictly
 // increasing and uniform (check_uniform_time).
 ValidationMetrics compare(std::span<const double> time, std::span<const double> measured,
