@@ -146,11 +146,21 @@ m::FirDesign prefilter_design(double fs, double f_pass) {
   return m::design_lowpass_kaiser(fs, f_pass, 1.6 * f_pass, 60.0);
 }
 
+std::size_t decimation_factor(double fs) {
+  std::size_t M = 1;
+  if (!std::isfinite(fs)) return M;
+  while (fs / static_cast<double>(2 * M) >= decimated_min_rate_hz) M *= 2;
+  return M;
+}
+
 ComfortChannel::ComfortChannel(const ComfortSetup& setup, double fs)
     : setup_(setup),
       fs_(fs),
-      filter_(setup.weighting, fs, m::BandPolicy::refuse),
-      accumulator_(fs, m::ComfortOptions{setup.tau_s, m::RunningRms::linear}) {
+      decimation_(setup.decimate ? decimation_factor(fs) : 1),
+      fs_out_(fs / static_cast<double>(decimation_)),
+      filter_(setup.weighting, fs_out_, m::BandPolicy::refuse),
+      accumulator_(fs_out_, m::ComfortOptions{setup.tau_s, m::RunningRms::linear}) {
+  if (decimation_ > 1) decimator_.emplace(fs, decimation_, decimation_pass_hz(fs_out_), 60.0);
   if (setup.lowpass_hz > 0) {
     if (1.6 * setup.lowpass_hz > fs / 2) {
       throw std::invalid_argument("low-pass at " + std::to_string(setup.lowpass_hz) + " Hz needs a stop band (1.6 x) below fs/2 = " +
@@ -167,6 +177,7 @@ void ComfortChannel::add(std::span<const double> x, std::vector<double>* weighte
   if (setup_.settle_offset && !offset_) offset_ = x.front();
   const double off = offset_.value_or(0.0);
   std::size_t n = x.size();
+  double* p = nullptr;
   if (fir_) {
     shifted_.resize(x.size());
     for (std::size_t i = 0; i < x.size(); ++i) shifted_[i] = x[i] - off;
@@ -176,9 +187,16 @@ void ComfortChannel::add(std::span<const double> x, std::vector<double>* weighte
     scratch_.resize(x.size());
     for (std::size_t i = 0; i < x.size(); ++i) scratch_[i] = x[i] - off;
   }
-  filter_.process(scratch_.data(), scratch_.data(), n);
-  accumulator_.add(scratch_.data(), n);
-  if (weighted) weighted->insert(weighted->end(), scratch_.begin(), scratch_.begin() + static_cast<std::ptrdiff_t>(n));
+  p = scratch_.data();
+  if (decimator_) {
+    decimated_.resize(n / decimation_ + 1);
+    n = decimator_->process(p, n, decimated_.data());
+    p = decimated_.data();
+  }
+  if (n == 0) return;
+  filter_.process(p, p, n);
+  accumulator_.add(p, n);
+  if (weighted) weighted->insert(weighted->end(), p, p + n);
 }
 
 std::string comfort_band(double av) {
@@ -196,6 +214,7 @@ nlohmann::json comfort_json(const m::ComfortMetrics& c, const ComfortSetup& setu
       {"axis_factor", setup.k},
       {"weighting_choice", setup.reason},
       {"settle_offset", setup.settle_offset},
+      {"decimate", setup.decimate},
       {"samples", c.samples},
       {"duration_s", c.duration_s},
       {"a_w", c.aw},
@@ -223,38 +242,176 @@ nlohmann::json comfort_json(const m::ComfortMetrics& c, const ComfortSetup& setu
 
 // ---- validation ----
 
+PairAccumulator::PairAccumulator(std::optional<std::int64_t> from_ns, std::optional<std::int64_t> to_ns,
+                                 bool keep_series)
+    : from_ns_(from_ns), to_ns_(to_ns), keep_(keep_series) {}
+
+std::optional<std::int64_t> PairAccumulator::model_last_ns() const {
+  if (model_.empty()) return std::nullopt;
+  return model_.back().t_ns;
+}
+
+// Interpolation exactly as resample_linear on the whole model series: t at or before
+// the first model instant takes its value, at or after the last the last value, else
+// v[j-1] + w (v[j] - v[j-1]) on the bracketing pair (j: first model instant > t), w from
+// the times relative to the first measured sample. A sample consumed when it equals the
+// newest model instant takes that value; with the later model samples known it would be
+// v[j-1] + 0 (v[j] - v[j-1]), the same double.
+void PairAccumulator::consume(const Sample& s) {
+  const double t = rel(s.t_ns);
+  double c;
+  if (s.t_ns == model_first_ns_ || t <= rel(model_first_ns_)) {
+    c = model_first_v_;
+  } else if (t >= rel(model_.back().t_ns)) {
+    c = model_.back().v;
+  } else {
+    auto it = std::upper_bound(model_.begin(), model_.end(), t,
+                               [&](double x, const Sample& q) { return x < rel(q.t_ns); });
+    if (it == model_.begin()) ++it;  // cannot happen for non-decreasing measured instants
+    const Sample& a = *(it - 1);
+    const Sample& b = *it;
+    const double ta = rel(a.t_ns), tb = rel(b.t_ns);
+    const double w = (t - ta) / (tb - ta);
+    c = a.v + w * (b.v - a.v);
+  }
+  acc_.add(s.v, c);
+  if (!any_) lo_ns_ = s.t_ns, any_ = true;
+  lo_ns_ = std::min(lo_ns_, s.t_ns);
+  hi_ns_ = std::max(hi_ns_, s.t_ns);
+  if (keep_) t_s_.push_back(t), mv_.push_back(s.v), cv_.push_back(c);
+  // Model samples before the bracket of this instant are never needed again (measured
+  // instants do not go back).
+  while (model_.size() >= 2 && model_[1].t_ns <= s.t_ns) model_.pop_front();
+}
+
+void PairAccumulator::add_measured(std::int64_t t_ns, double v) {
+  if (!have_reference_) reference_ns_ = t_ns, have_reference_ = true;
+  ++measured_count_;
+  if ((from_ns_ && t_ns < *from_ns_) || (to_ns_ && t_ns > *to_ns_)) return;
+  latest_measured_ns_ = t_ns;
+  if (model_count_ == 0) {
+    pending_.push_back({t_ns, v});
+  } else if (t_ns < model_first_ns_ && rel(t_ns) < rel(model_first_ns_)) {
+    before_.push_back({t_ns, v});
+  } else if (pending_.empty() && t_ns <= model_.back().t_ns) {
+    consume({t_ns, v});
+  } else {
+    pending_.push_back({t_ns, v});
+  }
+}
+
+void PairAccumulator::add_model(std::int64_t t_ns, double v) {
+  if (model_count_ > 0 && t_ns <= model_.back().t_ns) {
+    ++model_dropped_;
+    return;
+  }
+  if (model_count_ == 0) model_first_ns_ = t_ns, model_first_v_ = v;
+  ++model_count_;
+  model_.push_back({t_ns, v});
+  if (!have_reference_) {
+    // No measured sample yet: nothing to interpolate, keep only what a later measured
+    // instant may need (all of it: they may come from before this model sample).
+    return;
+  }
+  while (!pending_.empty() && pending_.front().t_ns <= t_ns) {
+    const Sample s = pending_.front();
+    pending_.pop_front();
+    if (s.t_ns < model_first_ns_ && rel(s.t_ns) < rel(model_first_ns_)) {
+      before_.push_back(s);
+    } else {
+      consume(s);
+    }
+  }
+  // Nothing pending: model samples before the newest measured instant's bracket go.
+  if (pending_.empty()) {
+    while (model_.size() >= 2 && model_[1].t_ns <= latest_measured_ns_) model_.pop_front();
+  }
+}
+
+PairResult PairAccumulator::result(const m::ValidationAccumulator& acc, std::int64_t lo, std::int64_t hi, bool any,
+                                   const m::CompareOptions& options, std::vector<double> t_s, std::vector<double> mv,
+                                   std::vector<double> cv) const {
+  if (!any || acc.samples() < 2) throw std::invalid_argument("fewer than 2 measured samples in the compared span");
+  PairResult r;
+  r.reference_ns = reference_ns_;
+  r.from_ns = lo;
+  r.to_ns = hi;
+  r.metrics = acc.metrics(options);
+  r.t_s = std::move(t_s);
+  r.measured = std::move(mv);
+  r.model = std::move(cv);
+  return r;
+}
+
+PairResult PairAccumulator::running(const m::CompareOptions& options) const {
+  if (measured_count_ < 2) throw std::invalid_argument("measured series has fewer than 2 samples");
+  if (model_count_ < 2) throw std::invalid_argument("model series has fewer than 2 samples");
+  if (model_dropped_ > 0) {
+    throw std::invalid_argument("model time is not strictly increasing (" + std::to_string(model_dropped_) +
+                                " samples at or before their predecessor)");
+  }
+  return result(acc_, lo_ns_, hi_ns_, any_, options, t_s_, mv_, cv_);
+}
+
+PairResult PairAccumulator::complete(const m::CompareOptions& options) const {
+  if (measured_count_ < 2) throw std::invalid_argument("measured series has fewer than 2 samples");
+  if (model_count_ < 2) throw std::invalid_argument("model series has fewer than 2 samples");
+  if (model_dropped_ > 0) {
+    throw std::invalid_argument("model time is not strictly increasing (" + std::to_string(model_dropped_) +
+                                " samples at or before their predecessor)");
+  }
+  // One mean model step, as compare_series: the end values are held that far.
+  const double t0 = rel(model_first_ns_), t1 = rel(model_.back().t_ns);
+  const double tol = (t1 - t0) / static_cast<double>(model_count_ - 1);
+  m::ValidationAccumulator acc = acc_;
+  std::int64_t lo = lo_ns_, hi = hi_ns_;
+  bool any = any_;
+  std::vector<double> bt, bm, bc, at, am, ac;
+  const auto take = [&](const Sample& s, double c, std::vector<double>& tv, std::vector<double>& mvv,
+                        std::vector<double>& cvv) {
+    acc.add(s.v, c);
+    if (!any) lo = hi = s.t_ns, any = true;
+    lo = std::min(lo, s.t_ns);
+    hi = std::max(hi, s.t_ns);
+    if (keep_) tv.push_back(rel(s.t_ns)), mvv.push_back(s.v), cvv.push_back(c);
+  };
+  const auto refuse = [&](const Sample& s, double gap) {
+    throw std::invalid_argument("model does not cover the measured span: measured instant " +
+                                std::to_string(rel(s.t_ns)) + " s lies " + std::to_string(gap) +
+                                " s outside the model span [" + std::to_string(t0) + ", " + std::to_string(t1) +
+                                "], beyond one mean model step " + std::to_string(tol) + " s");
+  };
+  for (const auto& s : before_) {
+    const double t = rel(s.t_ns);
+    if (t < t0 - tol) refuse(s, t0 - t);
+    take(s, model_first_v_, bt, bm, bc);
+  }
+  for (const auto& s : pending_) {
+    const double t = rel(s.t_ns);
+    if (t > t1 + tol) refuse(s, t - t1);
+    take(s, model_.back().v, at, am, ac);
+  }
+  std::vector<double> t_s, mv, cv;
+  if (keep_) {
+    t_s = bt, mv = bm, cv = bc;
+    t_s.insert(t_s.end(), t_s_.begin(), t_s_.end());
+    mv.insert(mv.end(), mv_.begin(), mv_.end());
+    cv.insert(cv.end(), cv_.begin(), cv_.end());
+    t_s.insert(t_s.end(), at.begin(), at.end());
+    mv.insert(mv.end(), am.begin(), am.end());
+    cv.insert(cv.end(), ac.begin(), ac.end());
+  }
+  return result(acc, lo, hi, any, options, std::move(t_s), std::move(mv), std::move(cv));
+}
+
 PairResult compare_series(const TimedSeries& measured, const TimedSeries& model, std::optional<std::int64_t> from_ns,
                           std::optional<std::int64_t> to_ns, bool complete, const m::CompareOptions& options) {
   if (measured.t_ns.size() < 2) throw std::invalid_argument("measured series has fewer than 2 samples");
   if (model.t_ns.size() < 2) throw std::invalid_argument("model series has fewer than 2 samples");
-  PairResult r;
-  r.reference_ns = measured.t_ns.front();
-  const auto rel = [&](std::int64_t t) { return static_cast<double>(t - r.reference_ns) * 1e-9; };
-  std::vector<double> tm(model.t_ns.size());
-  for (std::size_t i = 0; i < tm.size(); ++i) tm[i] = rel(model.t_ns[i]);
-  const double model_step = (tm.back() - tm.front()) / static_cast<double>(tm.size() - 1);
-  std::int64_t lo = from_ns.value_or(std::numeric_limits<std::int64_t>::min());
-  std::int64_t hi = to_ns.value_or(std::numeric_limits<std::int64_t>::max());
-  if (!complete) {
-    lo = std::max(lo, model.t_ns.front());
-    hi = std::min(hi, model.t_ns.back());
-  }
-  const auto b = std::lower_bound(measured.t_ns.begin(), measured.t_ns.end(), lo) - measured.t_ns.begin();
-  const auto e = std::upper_bound(measured.t_ns.begin(), measured.t_ns.end(), hi) - measured.t_ns.begin();
-  if (e - b < 2) throw std::invalid_argument("fewer than 2 measured samples in the compared span");
-  r.t_s.reserve(static_cast<std::size_t>(e - b));
-  for (auto i = b; i < e; ++i) r.t_s.push_back(rel(measured.t_ns[static_cast<std::size_t>(i)]));
-  r.measured.assign(measured.v.begin() + b, measured.v.begin() + e);
-  try {
-    r.model = m::resample_linear(tm, model.v, r.t_s, complete ? model_step : 0.0);
-  } catch (const std::invalid_argument& ex) {
-    throw std::invalid_argument(std::string("model does not cover the measured span (measured index offset ") +
-                                std::to_string(b) + "): " + ex.what());
-  }
-  r.from_ns = measured.t_ns[static_cast<std::size_t>(b)];
-  r.to_ns = measured.t_ns[static_cast<std::size_t>(e - 1)];
-  r.metrics = m::compare(r.measured, r.model, options);
-  return r;
+  PairAccumulator acc(from_ns, to_ns, /*keep_series=*/true);
+  for (std::size_t i = 0; i < measured.t_ns.size(); ++i) acc.add_measured(measured.t_ns[i], measured.v[i]);
+  for (std::size_t i = 0; i < model.t_ns.size(); ++i) acc.add_model(model.t_ns[i], model.v[i]);
+  return complete ? acc.complete(options) : acc.running(options);
 }
 
 nlohmann::json validation_json(const PairResult& r) {

@@ -2,10 +2,11 @@
 // What twin-monitor and `twinctl comfort|validate` compute for one channel, shared so
 // that the live service and the offline commands are one code path (docs/monitor.md):
 //
-//   ComfortChannel   optional causal low-pass (Kaiser FIR, FirFilter), then the ISO 2631-1
-//                    weighting (WeightingFilter) and the accumulator (ComfortAccumulator),
-//                    all three chunk-exact: fed in DDS batches or in one go, the numbers
-//                    are the same bit for bit.
+//   ComfortChannel   optional causal low-pass (Kaiser FIR, FirFilter), decimation of a
+//                    high-rate channel (Decimator, see decimation_factor), then the ISO
+//                    2631-1 weighting (WeightingFilter) and the accumulator
+//                    (ComfortAccumulator), all chunk-exact: fed in DDS batches or in one
+//                    go, the numbers are the same bit for bit.
 //   choose_comfort_setup  which weighting, ISO location and axis factor a channel gets,
 //                    from its catalog metadata (quantity, location, axis) and overrides.
 //   compare_series   a model series against a measured one on the measured instants
@@ -13,6 +14,7 @@
 //                    twin::metrics::compare.
 // No DDS here: the service converts wire samples into these types.
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <span>
 #include <string>
@@ -64,6 +66,11 @@ struct ComfortSetup {
   // 9.8 m/s^2 step that would otherwise dominate the first second, and MTVV); it is the
   // same as starting the filters in their steady state for the first value.
   bool settle_offset = true;
+  // Decimate a high-rate channel before weighting (decimation_factor). The weightings are
+  // band-limited (Hl at 100 Hz at most, mask top 100.8 Hz), so weighting at fs / M gives
+  // the same metrics to well inside the tolerance mask at a fraction of the cost
+  // (docs/comfort.md section 4). false: weight at the channel's own rate.
+  bool decimate = true;
   std::string point;                          // vector-sum group: "body/location"
   std::string reason;                         // how the weighting was chosen, for reports
 };
@@ -85,6 +92,14 @@ std::string location_key(metrics::Location l);  // "seat_surface"
 // acceleration, no axis, an axis the location's table has not).
 ComfortSetup choose_comfort_setup(const ChannelMeta& meta, const ComfortOverride& over, double tau_s = 1.0);
 
+// Decimation policy of ComfortChannel: the largest power of two M with fs / M >= 2048 Hz
+// (25.6 kHz -> 8, 3.2 kHz; 5120 Hz -> 2; 1 below 4096 Hz). The Decimator (two Kaiser
+// stages, 60 dB) is alias-free up to decimation_pass_hz = fs / M / 4 (>= 512 Hz, above
+// every weighting's mask top, 100.8 Hz).
+inline constexpr double decimated_min_rate_hz = 2048.0;
+std::size_t decimation_factor(double fs);
+inline double decimation_pass_hz(double fs_out) { return fs_out / 4; }
+
 // The weighting, pre-filter and accumulator of one channel at one rate.
 class ComfortChannel {
  public:
@@ -95,19 +110,30 @@ class ComfortChannel {
 
   // Adds samples (m/s^2, finite: the caller skips NaN). weighted, when given, receives
   // the weighted samples (appended). Throws std::invalid_argument on a NaN (nothing added).
+  // With decimation the weighted samples are at output_rate(); weighted sample k is the
+  // signal at input index k M - decimator_delay() (before the pre-filter delay).
   void add(std::span<const double> x, std::vector<double>* weighted = nullptr);
   metrics::ComfortMetrics metrics() const { return accumulator_.metrics(); }
   const ComfortSetup& setup() const { return setup_; }
-  double sample_rate() const { return fs_; }
+  double sample_rate() const { return fs_; }          // of the input
+  double output_rate() const { return fs_out_; }      // of the weighting and the metrics
+  std::size_t decimation() const { return decimation_; }
+  // Delay of the decimator, input samples (0 without one).
+  std::size_t decimator_delay() const { return decimator_ ? decimator_->delay_input_samples() : 0; }
+  const std::optional<metrics::Decimator>& decimator() const { return decimator_; }
   const metrics::WeightingFilter& filter() const { return filter_; }
   // Delay of the causal pre-filter, samples (0 without one).
   std::size_t prefilter_delay() const { return fir_ ? fir_->delay_samples() : 0; }
-  std::int64_t samples() const { return accumulator_.samples(); }
+  std::int64_t samples() const { return accumulator_.samples(); }  // at output_rate()
 
  private:
   ComfortSetup setup_;
   double fs_;
+  std::size_t decimation_;
+  double fs_out_;
   std::optional<metrics::FirFilter> fir_;
+  std::optional<metrics::Decimator> decimator_;
+  std::vector<double> decimated_;
   metrics::WeightingFilter filter_;
   metrics::ComfortAccumulator accumulator_;
   std::vector<double> scratch_;
@@ -152,6 +178,65 @@ struct PairResult {
 // remain.
 PairResult compare_series(const TimedSeries& measured, const TimedSeries& model, std::optional<std::int64_t> from_ns,
                           std::optional<std::int64_t> to_ns, bool complete, const metrics::CompareOptions& options);
+
+// compare_series in streaming form, what twin-monitor keeps per pair (and what
+// compare_series runs on whole series, so live and offline are one code path): measured
+// and model samples arrive in time order each (interleaved in any way); a measured sample
+// is interpolated and added to a ValidationAccumulator as soon as the model covers it,
+// so running() and complete() are O(1) in the session length, and memory holds only what
+// the other side has not caught up with (measured samples newer than the last model
+// sample; model samples from the one before the newest measured instant; measured samples
+// before the model's first, which only the final result may use). Time 0 of the relative
+// times is the first measured sample, as in compare_series, so the doubles are the same.
+class PairAccumulator {
+ public:
+  // Measured samples outside [from_ns, to_ns] are ignored. keep_series: also keep the
+  // compared instants and values (PairResult t_s, measured, model) for plots.
+  explicit PairAccumulator(std::optional<std::int64_t> from_ns = std::nullopt,
+                           std::optional<std::int64_t> to_ns = std::nullopt, bool keep_series = false);
+  void add_measured(std::int64_t t_ns, double v);  // finite (the caller skips NaN)
+  // A model time not after the last one is dropped and counted; running() and complete()
+  // then refuse (the model time base is broken), as resample_linear does.
+  void add_model(std::int64_t t_ns, double v);
+  std::size_t measured_count() const { return measured_count_; }  // all added, before from/to
+  std::size_t model_count() const { return model_count_; }
+  std::optional<std::int64_t> model_last_ns() const;
+  // Running: the measured instants the model covers so far (compare_series with
+  // complete = false). Throws std::invalid_argument as compare_series.
+  PairResult running(const metrics::CompareOptions& options) const;
+  // Complete (final summary): all measured instants; those outside the model's span within one mean model
+  // step take the end value, farther ones are refused (compare_series, complete = true).
+  PairResult complete(const metrics::CompareOptions& options) const;
+  // Samples held until the other side catches up (memory bound check).
+  std::size_t held_samples() const { return pending_.size() + before_.size() + model_.size(); }
+
+ private:
+  struct Sample {
+    std::int64_t t_ns;
+    double v;
+  };
+  double rel(std::int64_t t) const { return static_cast<double>(t - reference_ns_) * 1e-9; }
+  void consume(const Sample& s);     // the model covers s.t_ns
+  PairResult result(const metrics::ValidationAccumulator& acc, std::int64_t lo, std::int64_t hi, bool any,
+                    const metrics::CompareOptions& options, std::vector<double> t_s, std::vector<double> mv,
+                    std::vector<double> cv) const;
+
+  std::optional<std::int64_t> from_ns_, to_ns_;
+  bool keep_;
+  bool have_reference_ = false;
+  std::int64_t reference_ns_ = 0;
+  std::size_t measured_count_ = 0, model_count_ = 0, model_dropped_ = 0;
+  std::int64_t model_first_ns_ = 0;
+  double model_first_v_ = 0.0;
+  std::int64_t latest_measured_ns_ = 0;
+  std::deque<Sample> model_;    // from the last one at or before the newest consumed instant
+  std::deque<Sample> pending_;  // measured, newer than the last model sample
+  std::vector<Sample> before_;  // measured, before the first model sample
+  metrics::ValidationAccumulator acc_;
+  bool any_ = false;
+  std::int64_t lo_ns_ = 0, hi_ns_ = 0;  // first and last consumed measured instants
+  std::vector<double> t_s_, mv_, cv_;   // keep_series: consumed ones
+};
 
 // The JSON fields of a validation result (twinctl validate and the monitor summary).
 nlohmann::json validation_json(const PairResult& r);

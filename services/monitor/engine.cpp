@@ -38,7 +38,7 @@ struct MonitorEngine::Session {
     std::string refused;
     std::string state_signal;       // model from twin/state ("" : from a channel)
     bool state_unit_checked = false;
-    TimedSeries measured, model;
+    PairAccumulator acc;            // running sums, O(1) per publish (channel_metrics.hpp)
     std::string last_error;         // of the last running evaluation, logged once
   };
   std::map<std::uint32_t, Channel> channels;
@@ -89,6 +89,7 @@ void MonitorEngine::on_catalog(const SessionCatalog& catalog) {
     try {
       ch.setup = choose_comfort_setup(info, over, config_.tau_s);
       ch.setup->settle_offset = config_.settle_offset;
+      ch.setup->decimate = config_.decimate;
       if (info.rate_hz > 0) ch.comfort.emplace(*ch.setup, info.rate_hz);
     } catch (const std::invalid_argument& e) {
       refuse(ch, e.what());
@@ -230,14 +231,8 @@ void MonitorEngine::feed(Session& s, const BatchView& b) {
   for (std::size_t k = 0; k < n; ++k) {
     if (std::isfinite(b.values[k])) {
       s.scratch.push_back(b.values[k]);
-      for (std::size_t p : ch.pairs_measured) {
-        s.pairs[p].measured.t_ns.push_back(time_at(k));
-        s.pairs[p].measured.v.push_back(b.values[k]);
-      }
-      for (std::size_t p : ch.pairs_model) {
-        s.pairs[p].model.t_ns.push_back(time_at(k));
-        s.pairs[p].model.v.push_back(b.values[k]);
-      }
+      for (std::size_t p : ch.pairs_measured) s.pairs[p].acc.add_measured(time_at(k), b.values[k]);
+      for (std::size_t p : ch.pairs_model) s.pairs[p].acc.add_model(time_at(k), b.values[k]);
     } else {
       ++nan;
     }
@@ -287,9 +282,8 @@ void MonitorEngine::on_state(const StateView& st) {
       ++s.counters.nan_skipped;
       continue;
     }
-    if (!p.model.t_ns.empty() && st.time_ns <= p.model.t_ns.back()) continue;  // out of order: dropped
-    p.model.t_ns.push_back(st.time_ns);
-    p.model.v.push_back(v->first);
+    if (const auto last = p.acc.model_last_ns(); last && st.time_ns <= *last) continue;  // out of order: dropped
+    p.acc.add_model(st.time_ns, v->first);
   }
   s.latest_ns = std::max(s.latest_ns, st.time_ns);
   if (s.latest_ns >= s.next_tick_ns) tick(s, false);
@@ -335,6 +329,8 @@ void MonitorEngine::tick(Session& s, bool final_summary) {
     r.metrics = ch.comfort->metrics();
     if (auto p = point_sum.find(ch.setup->point); p != point_sum.end()) r.vector_sum = p->second;
     r.valid_up_to_hz = ch.comfort->filter().valid_up_to();
+    r.weighting_rate_hz = ch.comfort->output_rate();
+    r.decimation = ch.comfort->decimation();
     r.nan_skipped = ch.nan_skipped;
     r.gaps = ch.gaps;
     r.final_summary = final_summary;
@@ -342,10 +338,10 @@ void MonitorEngine::tick(Session& s, bool final_summary) {
     ++s.counters.comfort_reports;
   }
   for (auto& p : s.pairs) {
-    if (!p.refused.empty() || p.measured.t_ns.size() < 2 || p.model.t_ns.size() < 2) continue;
+    if (!p.refused.empty() || p.acc.measured_count() < 2 || p.acc.model_count() < 2) continue;
     try {
-      const PairResult res = compare_series(p.measured, p.model, std::nullopt, std::nullopt, final_summary,
-                                            m::CompareOptions{p.config.normaliser});
+      const m::CompareOptions opt{p.config.normaliser};
+      const PairResult res = final_summary ? p.acc.complete(opt) : p.acc.running(opt);
       ValidationReport r;
       r.vehicle_id = s.catalog.vehicle_id;
       r.session_id = s.catalog.session_id;
@@ -386,6 +382,8 @@ void MonitorEngine::end_session(Session& s, const std::string& reason) {
     j["comfort"]["from_ns"] = r.from_ns;
     j["comfort"]["to_ns"] = r.to_ns;
     j["comfort"]["valid_up_to_hz"] = r.valid_up_to_hz;
+    j["comfort"]["decimation"] = r.decimation;
+    j["comfort"]["weighting_rate_hz"] = r.weighting_rate_hz;
   }
   nlohmann::json pairs = nlohmann::json::array();
   for (const auto& p : s.pairs) {

@@ -65,6 +65,8 @@ struct ComfortReport {
   metrics::ComfortMetrics metrics;
   double vector_sum = 0.0 / 0.0;  // of the channel's point when x, y and z are known
   double valid_up_to_hz = 0.0;
+  double weighting_rate_hz = 0.0;   // the channel's rate / decimation
+  std::size_t decimation = 1;
   std::uint64_t nan_skipped = 0, gaps = 0;
   bool final_summary = false;
 };

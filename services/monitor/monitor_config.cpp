@@ -94,7 +94,7 @@ MonitorConfig MonitorConfig::parse(const std::string& text, const std::filesyste
   if (!root.IsDefined() || root.IsNull()) return cfg;
   c.keys(root,
          {"version", "publish_period_s", "tau_s", "idle_timeout_s", "assessment", "all_accelerations", "settle_offset",
-          "channels", "pairs"},
+          "decimate", "channels", "pairs"},
          "the monitor config");
   if (!root["version"]) c.fail(root, "version", "missing key 'version' (write version: 1)");
   if (root["version"].as<std::string>() != "1") c.fail(root["version"], "version", "only version 1 is known");
@@ -111,6 +111,7 @@ MonitorConfig MonitorConfig::parse(const std::string& text, const std::filesyste
   }
   if (root["all_accelerations"]) cfg.all_accelerations = c.boolean(root, "all_accelerations");
   if (root["settle_offset"]) cfg.settle_offset = c.boolean(root, "settle_offset");
+  if (root["decimate"]) cfg.decimate = c.boolean(root, "decimate");
 
   std::set<std::string> names;
   if (const auto chans = root["channels"]) {

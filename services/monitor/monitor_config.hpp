@@ -38,6 +38,7 @@ struct MonitorConfig {
   std::string assessment = "comfort";    // default for every channel
   bool all_accelerations = true;         // comfort for every acceleration channel of the catalog
   bool settle_offset = true;             // subtract each channel's first sample (ComfortSetup::settle_offset)
+  bool decimate = true;                  // decimate high-rate channels before weighting (ComfortSetup::decimate)
   std::vector<ChannelConfig> channels;
   std::vector<PairConfig> pairs;
 

@@ -95,6 +95,7 @@ void fill(twin::msg::ComfortMetrics& msg, const monitor::ComfortReport& r, std::
   x.push_back(named("peak", c.peak, "m/s^2"));
   x.push_back(named("additional_methods_apply", c.additional_methods_apply ? 1.0 : 0.0, "1"));
   x.push_back(named("weighting_valid_up_to", r.valid_up_to_hz, "Hz"));
+  x.push_back(named("weighting_rate", r.weighting_rate_hz, "Hz"));
   x.push_back(named("nan_skipped", static_cast<double>(r.nan_skipped), "1"));
   x.push_back(named("time_gaps", static_cast<double>(r.gaps), "1"));
 }

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -70,6 +71,7 @@ int run_comfort(const ComfortCommandOptions& o) {
     try {
       setup = monitor::choose_comfort_setup(s.meta, over, o.tau_s);
       setup.settle_offset = !o.keep_start_transient;
+      setup.decimate = !o.no_decimate;
     } catch (const std::invalid_argument& e) {
       throw InputProblem(where + ": " + e.what());
     }
@@ -130,6 +132,18 @@ int run_comfort(const ComfortCommandOptions& o) {
     j["unit"] = s.meta.unit;
     j["source_unit"] = s.meta.source_unit;
     j["sample_rate_hz"] = fs_hz;
+    j["decimation"] = channel->decimation();
+    j["weighting_rate_hz"] = channel->output_rate();
+    if (channel->decimator()) {
+      const auto& st = channel->decimator()->stages();
+      nlohmann::json taps = nlohmann::json::array();
+      for (const auto& d : st) taps.push_back(d.taps.size());
+      j["decimator"] = {{"pass_band_hz", monitor::decimation_pass_hz(channel->output_rate())},
+                        {"stage_taps", taps},
+                        {"delay_s", channel->decimator()->delay_s()},
+                        {"crest_peak_error_bound_at_100hz",
+                         1.0 - std::cos(std::numbers::pi * 100.0 / channel->output_rate())}};
+    }
     j["span"] = {{"from_s", t_begin},
                  {"to_s", static_cast<double>(range.end - 1) / fs_hz},
                  {"duration_s", static_cast<double>(span.size()) / fs_hz},
@@ -145,7 +159,7 @@ int run_comfort(const ComfortCommandOptions& o) {
         {"mask_top_hz", m::tolerance_top(setup.weighting)},
         {"minimum_rate_hz", m::minimum_sample_rate(setup.weighting)},
         {"minimum_rate_full_mask_hz", m::minimum_sample_rate(setup.weighting, true)},
-        {"valid_at_this_rate", fs_hz >= m::minimum_sample_rate(setup.weighting)},
+        {"valid_at_this_rate", channel->output_rate() >= m::minimum_sample_rate(setup.weighting)},
         {"warning", channel->filter().design_warning()},
     };
     j["preprocess"] = pre;
@@ -160,7 +174,9 @@ int run_comfort(const ComfortCommandOptions& o) {
       a1.line(t, span, {.label = "raw", .color = p::Color::rgb(0x7f7f7f), .width = 1.0});
       a1.set_ylabel("acceleration [m/s^2]").set_title("raw signal, " + std::to_string(static_cast<int>(fs_hz)) + " Hz");
       auto& a2 = fig.add_axes();
-      a2.line(t, weighted, {.label = w + "-weighted", .color = p::Color::rgb(0x1f77b4), .width = 1.0});
+      std::vector<double> tw(weighted.size());
+      for (std::size_t i = 0; i < tw.size(); ++i) tw[i] = t_begin + static_cast<double>(i) / channel->output_rate();
+      a2.line(tw, weighted, {.label = w + "-weighted", .color = p::Color::rgb(0x1f77b4), .width = 1.0});
       a2.line(rr_t, rr_v, {.label = "running r.m.s. (" + std::to_string(o.tau_s).substr(0, 4) + " s)",
                            .color = p::Color::rgb(0xd62728), .width = 2.0});
       a2.hline(c.aw, {.label = "a_w", .color = p::Color::rgb(0x2ca02c), .style = p::LineStyle::dashed});
@@ -175,7 +191,7 @@ int run_comfort(const ComfortCommandOptions& o) {
       const double res = std::max(8.0 * fs_hz / static_cast<double>(span.size()), 0.25);
       if (span.size() >= m::welch_segment_length(fs_hz, res)) {
         const auto psd_raw = m::welch_psd(span, fs_hz, {.resolution = res});
-        const auto psd_w = m::welch_psd(weighted, fs_hz, {.resolution = res});
+        const auto psd_w = m::welch_psd(weighted, channel->output_rate(), {.resolution = res});
         p::Figure sf({.width = 1200, .height = 800, .share_x = true,
                       .title = o.column + ": spectrum and " + w + " weighting"});
         auto& b1 = sf.add_axes();
@@ -186,16 +202,19 @@ int run_comfort(const ComfortCommandOptions& o) {
         std::snprintf(t2, sizeof t2, "Welch PSD, resolution %.3g Hz, %zu segments", psd_raw.resolution, psd_raw.segments);
         b1.set_xscale(p::Scale::log10).set_yscale(p::Scale::log10).set_ylabel("PSD [(m/s^2)^2/Hz]").set_title(t2);
         auto& b2 = sf.add_axes();
-        std::vector<double> f, dig, ana;
+        std::vector<double> f, fd, dig, ana;
         const double f_lo = std::max(psd_raw.resolution, 0.01), f_hi = fs_hz / 2 * 0.999;
+        const double fd_hi = channel->output_rate() / 2 * 0.999;
         for (int i = 0; i <= 400; ++i) {
           const double fi = f_lo * std::pow(f_hi / f_lo, i / 400.0);
           f.push_back(fi);
-          dig.push_back(std::abs(channel->filter().response(fi)));
           ana.push_back(std::abs(m::analog_response(setup.weighting, fi)));
+          const double fj = f_lo * std::pow(fd_hi / f_lo, i / 400.0);
+          fd.push_back(fj);
+          dig.push_back(std::abs(channel->filter().response(fj)));
         }
         b2.line(f, ana, {.label = w + " analog (ISO 2631-1)", .color = p::Color::rgb(0x2ca02c), .width = 2.5});
-        b2.line(f, dig, {.label = w + " digital at " + std::to_string(static_cast<int>(fs_hz)) + " Hz",
+        b2.line(fd, dig, {.label = w + " digital at " + std::to_string(static_cast<int>(channel->output_rate())) + " Hz",
                          .color = p::Color::rgb(0xd62728), .style = p::LineStyle::dashed});
         b2.vline(channel->filter().valid_up_to(),
                  {.label = "within tolerance up to", .color = p::Color::rgb(0x7f7f7f), .style = p::LineStyle::dotted});

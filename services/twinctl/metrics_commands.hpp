@@ -20,6 +20,7 @@ struct ComfortCommandOptions {
   bool zero_phase = false;                  // low-pass without delay (offline only)
   bool remove_mean = false;
   bool keep_start_transient = false;        // no settle_offset
+  bool no_decimate = false;                 // weight at the channel's own rate
   double tau_s = 1.0;
   std::string plot, json;
   std::string unit, time_column, time_unit = "s", topic;

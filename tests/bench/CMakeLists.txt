@@ -10,6 +10,9 @@
 #                          (five-bar, Andrews, N-four-bar N = 10/40/160; ALI3-P, matrix-R, penalty)
 #   bench_metrics          Google Benchmark: ISO 2631-1 weighting and reduction of
 #                          9 channels at 25.6 kHz (real-time factor)
+#   bench_monitor          Google Benchmark: the product path, nine ComfortChannel pipelines
+#                          (services/monitor) fed 4096-sample chunks at 25.6 kHz, with and
+#                          without decimation (real-time factor)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(make_highrate_session make_highrate_session.cpp)
@@ -26,6 +29,8 @@ if(TWIN_BUILD_SERVICES)
   if(benchmark_FOUND)
     add_executable(bench_serialization bench_serialization.cpp)
     target_link_libraries(bench_serialization PRIVATE twin_services_common twin_mcap benchmark::benchmark)
+    add_executable(bench_monitor bench_monitor.cpp)
+    target_link_libraries(bench_monitor PRIVATE twin_monitor_service benchmark::benchmark)
   endif()
 endif()
 
@@ -41,7 +46,7 @@ if(benchmark_FOUND AND TARGET twin_metrics AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR
   target_link_libraries(bench_metrics PRIVATE twin_metrics benchmark::benchmark)
 endif()
 
-foreach(t bench_mbs bench_metrics make_highrate_session dds_latency proto_async_record bench_serialization)
+foreach(t bench_mbs bench_metrics bench_monitor make_highrate_session dds_latency proto_async_record bench_serialization)
   if(TARGET ${t})
     set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   endif()
