@@ -286,17 +286,18 @@ void PairAccumulator::consume(const Sample& s) {
 
 void PairAccumulator::add_measured(std::int64_t t_ns, double v) {
   if (!have_reference_) reference_ns_ = t_ns, have_reference_ = true;
-  ++measured_count_;
+  const std::size_t index = measured_count_++;
   if ((from_ns_ && t_ns < *from_ns_) || (to_ns_ && t_ns > *to_ns_)) return;
   latest_measured_ns_ = t_ns;
+  const Sample s{t_ns, v, index};
   if (model_count_ == 0) {
-    pending_.push_back({t_ns, v});
+    pending_.push_back(s);
   } else if (t_ns < model_first_ns_ && rel(t_ns) < rel(model_first_ns_)) {
-    before_.push_back({t_ns, v});
+    before_.push_back(s);
   } else if (pending_.empty() && t_ns <= model_.back().t_ns) {
-    consume({t_ns, v});
+    consume(s);
   } else {
-    pending_.push_back({t_ns, v});
+    pending_.push_back(s);
   }
 }
 
@@ -307,7 +308,7 @@ void PairAccumulator::add_model(std::int64_t t_ns, double v) {
   }
   if (model_count_ == 0) model_first_ns_ = t_ns, model_first_v_ = v;
   ++model_count_;
-  model_.push_back({t_ns, v});
+  model_.push_back({t_ns, v, 0});
   if (!have_reference_) {
     // No measured sample yet: nothing to interpolate, keep only what a later measured
     // instant may need (all of it: they may come from before this model sample).
@@ -376,8 +377,8 @@ PairResult PairAccumulator::complete(const m::CompareOptions& options) const {
     if (keep_) tv.push_back(rel(s.t_ns)), mvv.push_back(s.v), cvv.push_back(c);
   };
   const auto refuse = [&](const Sample& s, double gap) {
-    throw std::invalid_argument("model does not cover the measured span: measured instant " +
-                                std::to_string(rel(s.t_ns)) + " s lies " + std::to_string(gap) +
+    throw std::invalid_argument("model does not cover the measured span: measured index " + std::to_string(s.index) +
+                                " at " + std::to_string(rel(s.t_ns)) + " s lies " + std::to_string(gap) +
                                 " s outside the model span [" + std::to_string(t0) + ", " + std::to_string(t1) +
                                 "], beyond one mean model step " + std::to_string(tol) + " s");
   };

@@ -214,6 +214,7 @@ class PairAccumulator {
   struct Sample {
     std::int64_t t_ns;
     double v;
+    std::size_t index = 0;  // measured: its index in the measured series
   };
   double rel(std::int64_t t) const { return static_cast<double>(t - reference_ns_) * 1e-9; }
   void consume(const Sample& s);     // the model covers s.t_ns

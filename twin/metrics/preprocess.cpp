@@ -162,14 +162,18 @@ std::size_t FirFilter::process(const double* in, std::size_t n, double* out) {
   // buffer_ = the last N - 1 inputs, then this chunk: output for input i of the chunk is
   // the dot product of h with buffer_[i .. i + N - 1] (h symmetric, so no reversal).
   const std::size_t N = taps_.size(), M = decimation_, H = N - 1;
-  buffer_.resize(H + n);  // grows to the largest chunk, then never allocates
+  // buffer_ keeps its size (the largest H + chunk seen): growing it back from H on every
+  // call would value-initialise the chunk (a memset as costly as the copy).
+  if (buffer_.size() < H + n) buffer_.resize(H + n);
   std::copy(in, in + n, buffer_.begin() + static_cast<std::ptrdiff_t>(H));
   const std::size_t phase = static_cast<std::size_t>(count_ % static_cast<long long>(M));
   std::size_t written = 0;
   for (std::size_t i = phase == 0 ? 0 : M - phase; i < n; i += M)
     out[written++] = dot(taps_.data(), buffer_.data() + i, N);
-  std::copy(buffer_.end() - static_cast<std::ptrdiff_t>(H), buffer_.end(), buffer_.begin());
-  buffer_.resize(H);
+  // The last H inputs, [n, n + H), to the front (std::copy: the ranges may overlap, the
+  // destination is to the left).
+  std::copy(buffer_.begin() + static_cast<std::ptrdiff_t>(n), buffer_.begin() + static_cast<std::ptrdiff_t>(n + H),
+            buffer_.begin());
   count_ += static_cast<long long>(n);
   return written;
 }
