@@ -12,6 +12,9 @@
 #                          9 channels at 25.6 kHz (real-time factor)
 #   bench_road             Google Benchmark: ns per road query (flat, profile, ISO 8608,
 #                          OpenCRG, 100k-triangle mesh) and mesh closest-point queries
+#   bench_monitor          Google Benchmark: the product path, nine ComfortChannel pipelines
+#                          (services/monitor) fed 4096-sample chunks at 25.6 kHz, with and
+#                          without decimation (real-time factor)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(make_highrate_session make_highrate_session.cpp)
@@ -28,6 +31,8 @@ if(TWIN_BUILD_SERVICES)
   if(benchmark_FOUND)
     add_executable(bench_serialization bench_serialization.cpp)
     target_link_libraries(bench_serialization PRIVATE twin_services_common twin_mcap benchmark::benchmark)
+    add_executable(bench_monitor bench_monitor.cpp)
+    target_link_libraries(bench_monitor PRIVATE twin_monitor_service benchmark::benchmark)
   endif()
 endif()
 
@@ -49,7 +54,7 @@ if(benchmark_FOUND AND TARGET twin_road AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/b
   target_compile_definitions(bench_road PRIVATE TWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-foreach(t bench_mbs bench_metrics bench_road make_highrate_session dds_latency proto_async_record bench_serialization)
+foreach(t bench_mbs bench_metrics bench_road bench_monitor make_highrate_session dds_latency proto_async_record bench_serialization)
   if(TARGET ${t})
     set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   endif()
