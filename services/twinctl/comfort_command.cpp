@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "services/monitor/channel_metrics.hpp"
+#include "services/twinctl/command_output.hpp"
 #include "services/twinctl/metrics_commands.hpp"
 #include "services/twinctl/series_input.hpp"
 #include "twin/metrics/preprocess.hpp"
@@ -228,24 +229,10 @@ int run_comfort(const ComfortCommandOptions& o) {
                      where.c_str(), res);
       }
     }
-    const std::string text = j.dump(2);
-    if (o.json.empty() || o.json == "-") {
-      std::printf("%s\n", text.c_str());
-    } else {
-      std::ofstream out(o.json);
-      out << text << "\n";
-      if (!out) throw std::runtime_error("cannot write " + o.json);
-    }
+    write_json_report(j, o.json);
     return 0;
-  } catch (const InputProblem& e) {
-    std::fprintf(stderr, "%s%s\n", kPrefix, e.what());
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%s%s\n", kPrefix, e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s%s\n", kPrefix, e.what());
-    return 1;
+  } catch (...) {
+    return exit_status_of_current_exception(kPrefix);
   }
 }
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "services/monitor/channel_metrics.hpp"
+#include "services/twinctl/command_output.hpp"
 #include "services/twinctl/metrics_commands.hpp"
 #include "services/twinctl/series_input.hpp"
 #include "twin/metrics/repeated_runs.hpp"
@@ -273,24 +274,10 @@ int run_validate(const ValidateCommandOptions& o) {
       jpairs.push_back(j);
     }
     out["pairs"] = jpairs;
-    const std::string text = out.dump(2);
-    if (o.json.empty() || o.json == "-") {
-      std::printf("%s\n", text.c_str());
-    } else {
-      std::ofstream f(o.json);
-      f << text << "\n";
-      if (!f) throw std::runtime_error("cannot write " + o.json);
-    }
+    write_json_report(out, o.json);
     return 0;
-  } catch (const InputProblem& e) {
-    std::fprintf(stderr, "%s%s\n", kPrefix, e.what());
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%s%s\n", kPrefix, e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s%s\n", kPrefix, e.what());
-    return 1;
+  } catch (...) {
+    return exit_status_of_current_exception(kPrefix);
   }
 }
 
