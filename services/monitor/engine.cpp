@@ -425,20 +425,25 @@ void MonitorEngine::end_session(Session& s, const std::string& reason) {
       {"pairs", pairs},
   });
   // Totals keep what the finished session counted.
-  totals_.batches += c.batches;
-  totals_.samples += c.samples;
-  totals_.nan_skipped += c.nan_skipped;
-  totals_.missing_batches += c.missing_batches;
-  totals_.refused_samples += c.refused_samples;
-  totals_.states += c.states;
-  totals_.comfort_reports += c.comfort_reports;
-  totals_.validation_reports += c.validation_reports;
-  for (const auto& [id, ch] : s.channels) totals_.gaps += ch.gaps, totals_.gap_samples += ch.gap_samples;
-  totals_.refused.insert(totals_.refused.end(), c.refused.begin(), c.refused.end());
+  add_counts(totals_, s);
   ++totals_.sessions_finished;
   log_(Level::info, "session '" + s.catalog.session_id + "' of vehicle '" + s.catalog.vehicle_id + "' ended (" +
                         reason + "): final summary of " + std::to_string(comfort_out_.size() - comfort_begin) +
                         " channels and " + std::to_string(validation_out_.size() - validation_begin) + " pairs");
+}
+
+void MonitorEngine::add_counts(EngineCounters& t, const Session& s) {
+  const auto& c = s.counters;
+  t.batches += c.batches;
+  t.samples += c.samples;
+  t.nan_skipped += c.nan_skipped;
+  t.missing_batches += c.missing_batches;
+  t.refused_samples += c.refused_samples;
+  t.states += c.states;
+  t.comfort_reports += c.comfort_reports;
+  t.validation_reports += c.validation_reports;
+  for (const auto& [id, ch] : s.channels) t.gaps += ch.gaps, t.gap_samples += ch.gap_samples;
+  t.refused.insert(t.refused.end(), c.refused.begin(), c.refused.end());
 }
 
 void MonitorEngine::finish(const std::string& vehicle_id, const std::string& reason) {
@@ -470,19 +475,7 @@ std::vector<nlohmann::json> MonitorEngine::take_summaries() { return std::exchan
 
 EngineCounters MonitorEngine::counters() const {
   EngineCounters t = totals_;
-  for (const auto& [v, s] : sessions_) {
-    const auto& c = s->counters;
-    t.batches += c.batches;
-    t.samples += c.samples;
-    t.nan_skipped += c.nan_skipped;
-    t.missing_batches += c.missing_batches;
-    t.refused_samples += c.refused_samples;
-    t.states += c.states;
-    t.comfort_reports += c.comfort_reports;
-    t.validation_reports += c.validation_reports;
-    for (const auto& [id, ch] : s->channels) t.gaps += ch.gaps, t.gap_samples += ch.gap_samples;
-    t.refused.insert(t.refused.end(), c.refused.begin(), c.refused.end());
-  }
+  for (const auto& [v, s] : sessions_) add_counts(t, *s);
   return t;
 }
 

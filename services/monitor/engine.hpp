@@ -120,6 +120,8 @@ class MonitorEngine {
   struct Session;
   void tick(Session& s, bool final_summary);
   void end_session(Session& s, const std::string& reason);
+  // t += what session s counted (its counters and its channels' gaps).
+  static void add_counts(EngineCounters& t, const Session& s);
   void feed(Session& s, const BatchView& b);
 
   MonitorConfig config_;
