@@ -172,29 +172,46 @@ ComfortChannel::ComfortChannel(const ComfortSetup& setup, double fs)
 
 void ComfortChannel::add(std::span<const double> x, std::vector<double>* weighted) {
   if (x.empty()) return;
-  const std::size_t bad = m::first_non_finite(x);
-  if (bad < x.size()) throw std::invalid_argument("sample " + std::to_string(bad) + " of the chunk is not finite");
-  if (setup_.settle_offset && !offset_) offset_ = x.front();
-  const double off = offset_.value_or(0.0);
+  // The offset is taken out after the FIR stages, on their 1/M as many outputs: the
+  // stages start in their steady state for it (reset(offset)), their DC gain is 1 to
+  // round-off, so this equals subtracting it from every input up to a constant of order
+  // 1e-16 x offset, which the weighting's high-pass removes. Non-finite input is caught
+  // by the first stage (on its outputs) or by the weighting, and reported here by index.
+  const bool first = setup_.settle_offset && !offset_;
+  if (first && !std::isfinite(x.front())) throw std::invalid_argument("sample 0 of the chunk is not finite");
+  const double off = first ? x.front() : offset_.value_or(0.0);
+  if (first) {
+    if (fir_) fir_->reset(off);
+    if (decimator_) decimator_->reset(fir_ ? fir_->steady_output(off) : off);
+  }
   std::size_t n = x.size();
   double* p = nullptr;
-  if (fir_) {
-    shifted_.resize(x.size());
-    for (std::size_t i = 0; i < x.size(); ++i) shifted_[i] = x[i] - off;
-    scratch_.resize(x.size() + 1);
-    n = fir_->process(shifted_.data(), x.size(), scratch_.data());
-  } else {
-    scratch_.resize(x.size());
-    for (std::size_t i = 0; i < x.size(); ++i) scratch_[i] = x[i] - off;
+  try {
+    if (fir_) {
+      if (scratch_.size() < n + 1) scratch_.resize(n + 1);
+      n = fir_->process(x.data(), n, scratch_.data());
+      p = scratch_.data();
+    }
+    if (decimator_) {
+      if (decimated_.size() < n / decimation_ + 1) decimated_.resize(n / decimation_ + 1);
+      n = decimator_->process(p ? p : x.data(), n, decimated_.data());
+      p = decimated_.data();
+    }
+    if (!p) {
+      if (scratch_.size() < n) scratch_.resize(n);
+      p = scratch_.data();
+      for (std::size_t i = 0; i < n; ++i) p[i] = x[i] - off;
+    } else if (off != 0.0) {
+      for (std::size_t i = 0; i < n; ++i) p[i] -= off;
+    }
+    if (n > 0) filter_.process(p, p, n);
+  } catch (const std::invalid_argument& e) {
+    const std::size_t bad = m::first_non_finite(x);
+    if (bad < x.size()) throw std::invalid_argument("sample " + std::to_string(bad) + " of the chunk is not finite");
+    throw;
   }
-  p = scratch_.data();
-  if (decimator_) {
-    decimated_.resize(n / decimation_ + 1);
-    n = decimator_->process(p, n, decimated_.data());
-    p = decimated_.data();
-  }
+  if (first) offset_ = off;
   if (n == 0) return;
-  filter_.process(p, p, n);
   accumulator_.add(p, n);
   if (weighted) weighted->insert(weighted->end(), p, p + n);
 }

@@ -96,7 +96,7 @@ ComfortSetup choose_comfort_setup(const ChannelMeta& meta, const ComfortOverride
 // (25.6 kHz -> 8, 3.2 kHz; 5120 Hz -> 2; 1 below 4096 Hz). The Decimator (two Kaiser
 // stages, 60 dB) is alias-free up to decimation_pass_hz = fs / M / 4 (>= 512 Hz, above
 // every weighting's mask top, 100.8 Hz).
-inline constexpr double decimated_min_rate_hz = 2048.0;
+inline constexpr double decimated_min_rate_hz = 1024.0;
 std::size_t decimation_factor(double fs);
 inline double decimation_pass_hz(double fs_out) { return fs_out / 4; }
 
@@ -138,7 +138,6 @@ class ComfortChannel {
   metrics::ComfortAccumulator accumulator_;
   std::vector<double> scratch_;
   std::optional<double> offset_;  // the first sample, when settle_offset
-  std::vector<double> shifted_;
 };
 
 // The Kaiser low-pass of the pre-filter: pass band to f_pass, stop band from 1.6 f_pass

@@ -132,6 +132,63 @@ TEST(MetricsFir, OfflineDelayCompensatedAndForwardBackwardHaveNoDelay) {
   EXPECT_THROW(f.process(bad.data(), 10, out.data()), std::invalid_argument);
 }
 
+// The filter checks its outputs, not its inputs (NaN/Inf propagate through every
+// multiply-add): a bad value anywhere in a chunk must still be caught, by index, with the
+// state untouched, including after the chunk's last output and when M exceeds the taps.
+TEST(MetricsFir, NonFiniteAnywhereInAChunkIsRefusedAndLeavesTheStateAsItWas) {
+  const FirDesign longer = design_lowpass_kaiser(1000, 50, 200, 60);  // 15 taps
+  const FirDesign shorter = design_lowpass_kaiser(1000, 100, 500, 20);  // 5 taps
+  ASSERT_LT(shorter.taps.size(), 8u);
+  for (double h : shorter.taps) ASSERT_TRUE(std::isfinite(h));  // below 21 dB: beta = 0
+  const auto x = sine(7.0, 1000, 200);
+  for (const FirDesign* d : {&longer, &shorter}) {
+    for (std::size_t M : {1u, 4u, 8u, 16u}) {
+      for (std::size_t at = 0; at < 37; ++at) {
+        for (double bad : {std::nan(""), double(INFINITY), -double(INFINITY)}) {
+          FirFilter f(*d, M), clean(*d, M);
+          std::vector<double> o1(160), o2(160);
+          f.process(x.data(), 13, o1.data());  // a phase that is not 0 mod M
+          clean.process(x.data(), 13, o2.data());
+          std::vector<double> chunk(x.begin() + 13, x.begin() + 50);
+          chunk[at] = bad;
+          try {
+            f.process(chunk.data(), chunk.size(), o1.data());
+            FAIL() << "M " << M << " taps " << d->taps.size() << " bad at " << at;
+          } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("at index " + std::to_string(at) + " "), std::string::npos) << e.what();
+          }
+          const std::size_t n1 = f.process(x.data() + 50, 100, o1.data());
+          const std::size_t n2 = clean.process(x.data() + 50, 100, o2.data());
+          ASSERT_EQ(n1, n2);
+          for (std::size_t k = 0; k < n1; ++k) ASSERT_EQ(o1[k], o2[k]) << M << " " << at << " " << k;
+        }
+      }
+    }
+  }
+}
+
+// reset(v): the filter as if the input had held v forever, so a constant v comes out as
+// its steady output from the first sample (no start transient).
+TEST(MetricsFir, ResetToASteadyInputHasNoStartTransient) {
+  const FirDesign d = design_lowpass_kaiser(25600, 800, 5600, 60);
+  const std::vector<double> c(300, 9.80665);
+  for (std::size_t M : {1u, 4u}) {
+    FirFilter f(d, M);
+    f.reset(9.80665);
+    std::vector<double> y(300);
+    const std::size_t n = f.process(c.data(), c.size(), y.data());
+    for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(y[k], f.steady_output(9.80665)) << k;
+    EXPECT_NEAR(f.steady_output(9.80665), 9.80665, 1e-14);
+  }
+  Decimator dec(25600, 16, 400.0);
+  dec.reset(-3.5);
+  std::vector<double> y(40);
+  const std::vector<double> m(320, -3.5);
+  const std::size_t n = dec.process(m.data(), m.size(), y.data());
+  ASSERT_EQ(n, 20u);
+  for (std::size_t k = 0; k < n; ++k) ASSERT_NEAR(y[k], -3.5, 1e-14) << k;
+}
+
 TEST(MetricsDecimator, RejectsAliasesKeepsPassBandAndStatesItsDelay) {
   const double fs = 25600;
   const std::size_t M = 16;

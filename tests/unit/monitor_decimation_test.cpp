@@ -50,17 +50,18 @@ double db(double a, double b) { return 20 * std::log10(a / b); }
 }  // namespace
 
 TEST(MonitorDecimation, Policy) {
-  EXPECT_EQ(decimation_factor(25600), 8u);
-  EXPECT_EQ(decimation_factor(51200), 16u);
-  EXPECT_EQ(decimation_factor(5120), 2u);
-  EXPECT_EQ(decimation_factor(4096), 2u);
-  EXPECT_EQ(decimation_factor(4095), 1u);
-  EXPECT_EQ(decimation_factor(2000), 1u);
+  EXPECT_EQ(decimation_factor(25600), 16u);
+  EXPECT_EQ(decimation_factor(51200), 32u);
+  EXPECT_EQ(decimation_factor(5120), 4u);
+  EXPECT_EQ(decimation_factor(4096), 4u);
+  EXPECT_EQ(decimation_factor(4095), 2u);
+  EXPECT_EQ(decimation_factor(2048), 2u);
+  EXPECT_EQ(decimation_factor(2047), 1u);
   EXPECT_EQ(decimation_factor(1000), 1u);
   ComfortChannel on(seat_setup("z", true), 25600), off(seat_setup("z", false), 25600);
-  EXPECT_EQ(on.decimation(), 8u);
-  EXPECT_DOUBLE_EQ(on.output_rate(), 3200.0);
-  EXPECT_DOUBLE_EQ(on.filter().sample_rate(), 3200.0);
+  EXPECT_EQ(on.decimation(), 16u);
+  EXPECT_DOUBLE_EQ(on.output_rate(), 1600.0);
+  EXPECT_DOUBLE_EQ(on.filter().sample_rate(), 1600.0);
   EXPECT_EQ(off.decimation(), 1u);
   EXPECT_DOUBLE_EQ(off.output_rate(), 25600.0);
   ComfortChannel low(seat_setup("z", true), 2000);
@@ -102,8 +103,9 @@ TEST(MonitorDecimation, AgreesWithFullRateOnBandLimitedSignal) {
     EXPECT_LT(std::abs(db(d.mtvv, f.mtvv)), 0.5);
     // The contract is the mask; the decimator is far better than that (60 dB, +-0.02 dB):
     EXPECT_NEAR(d.aw / f.aw, 1.0, 2e-3);
-    // Peak: sampled at 3.2 kHz, at most 1 - cos(pi 63 / 3200) = 0.19 % low for the top sine
+    // Peak: sampled at 1.6 kHz, at most 1 - cos(pi 63 / 1600) = 0.77 % low for the top sine
     // (plus the weighting's own difference); never meaningfully high.
-    EXPECT_NEAR(d.peak / f.peak, 1.0, 5e-3);
+    EXPECT_LT(d.peak / f.peak, 1.0 + 1e-3);
+    EXPECT_GT(d.peak / f.peak, 1.0 - 8e-3);
   }
 }

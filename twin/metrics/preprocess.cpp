@@ -34,27 +34,81 @@ double bessel_i0(double x) {
   return sum;
 }
 
-// Dot product in 8 interleaved partial sums (two 4-double GCC vectors: a fixed order, so
-// deterministic, and vectorised without -ffast-math; AVX2 clone where the CPU has it).
+// FIR outputs out[k] = sum_{i < 4B} h[i] x[k step + i], k < count, taps padded to a
+// multiple of 4 (leading zeros). Each output sums its taps in two 4-double GCC vectors
+// (even and odd blocks of 4), then (s0 + s1) pairwise: a fixed order of IEEE operations,
+// so the result does not depend on the CPU. Vectorised without -ffast-math; the AVX2
+// clone (picked at run time) has no FMA, so it rounds exactly as the SSE2 baseline does.
+// The tap blocks stay in registers for the common short filters (B <= 12: the decimator
+// stages), and the clone is chosen once per call, not once per output.
 typedef double v4d __attribute__((vector_size(32)));
-[[gnu::target_clones("avx2", "default")]] double dot(const double* __restrict a,
-                                                     const double* __restrict b,
-                                                     std::size_t n) {
-  v4d s0{}, s1{};
-  std::size_t i = 0;
-  for (; i + 8 <= n; i += 8) {
-    v4d a0, a1, b0, b1;
-    std::memcpy(&a0, a + i, 32);
-    std::memcpy(&a1, a + i + 4, 32);
-    std::memcpy(&b0, b + i, 32);
-    std::memcpy(&b1, b + i + 4, 32);
-    s0 += a0 * b0;
-    s1 += a1 * b1;
+
+[[gnu::always_inline]] inline v4d load4(const double* p) {
+  v4d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+[[gnu::always_inline]] inline double sum4(v4d s) { return (s[0] + s[1]) + (s[2] + s[3]); }
+
+template <std::size_t B>
+[[gnu::always_inline]] inline void fir_fixed(const double* __restrict h, const double* __restrict x,
+                                             std::size_t step, std::size_t count, double* __restrict out) {
+  v4d hb[B];
+  for (std::size_t b = 0; b < B; ++b) hb[b] = load4(h + 4 * b);
+  for (std::size_t k = 0; k < count; ++k) {
+    const double* p = x + k * step;
+    v4d s0{}, s1{};
+    for (std::size_t b = 0; b + 1 < B; b += 2) {
+      s0 += load4(p + 4 * b) * hb[b];
+      s1 += load4(p + 4 * b + 4) * hb[b + 1];
+    }
+    if constexpr (B % 2 == 1) s0 += load4(p + 4 * (B - 1)) * hb[B - 1];
+    out[k] = sum4(s0 + s1);
   }
-  double t = 0;
-  for (; i < n; ++i) t += a[i] * b[i];
-  const v4d s = s0 + s1;
-  return ((s[0] + s[1]) + (s[2] + s[3])) + t;
+}
+
+// Any B, the same order of operations as fir_fixed<B>.
+[[gnu::always_inline]] inline void fir_any(const double* __restrict h, std::size_t B, const double* __restrict x,
+                                           std::size_t step, std::size_t count, double* __restrict out) {
+  for (std::size_t k = 0; k < count; ++k) {
+    const double* p = x + k * step;
+    v4d s0{}, s1{};
+    std::size_t b = 0;
+    for (; b + 1 < B; b += 2) {
+      s0 += load4(p + 4 * b) * load4(h + 4 * b);
+      s1 += load4(p + 4 * b + 4) * load4(h + 4 * b + 4);
+    }
+    if (b < B) s0 += load4(p + 4 * b) * load4(h + 4 * b);
+    out[k] = sum4(s0 + s1);
+  }
+}
+
+[[gnu::target_clones("avx2", "default")]] void fir_outputs(const double* h, std::size_t B, const double* x,
+                                                          std::size_t step, std::size_t count, double* out) {
+  switch (B) {
+    case 1: return fir_fixed<1>(h, x, step, count, out);
+    case 2: return fir_fixed<2>(h, x, step, count, out);
+    case 3: return fir_fixed<3>(h, x, step, count, out);
+    case 4: return fir_fixed<4>(h, x, step, count, out);
+    case 5: return fir_fixed<5>(h, x, step, count, out);
+    case 6: return fir_fixed<6>(h, x, step, count, out);
+    case 7: return fir_fixed<7>(h, x, step, count, out);
+    case 8: return fir_fixed<8>(h, x, step, count, out);
+    case 9: return fir_fixed<9>(h, x, step, count, out);
+    case 10: return fir_fixed<10>(h, x, step, count, out);
+    case 11: return fir_fixed<11>(h, x, step, count, out);
+    case 12: return fir_fixed<12>(h, x, step, count, out);
+    default: return fir_any(h, B, x, step, count, out);
+  }
+}
+
+// Taps with leading zeros up to a multiple of 4.
+std::vector<double> pad_taps(const std::vector<double>& h) {
+  const std::size_t Np = (h.size() + 3) / 4 * 4;
+  std::vector<double> p(Np - h.size(), 0.0);
+  p.insert(p.end(), h.begin(), h.end());
+  return p;
 }
 
 void check_finite(std::span<const double> x, const char* what) {
@@ -67,12 +121,15 @@ void check_finite(std::span<const double> x, const char* what) {
 // Centred filtering with constant end extension: y[n] = sum_j h[j] x[clamp(n + D - j)].
 std::vector<double> centred(std::span<const double> x, const std::vector<double>& h) {
   const std::size_t N = h.size(), D = (N - 1) / 2, n = x.size();
-  std::vector<double> p(n + 2 * D);
-  for (std::size_t i = 0; i < D; ++i) p[i] = x.front(), p[n + D + i] = x.back();
-  std::copy(x.begin(), x.end(), p.begin() + static_cast<std::ptrdiff_t>(D));
+  const std::vector<double> hp = pad_taps(h);
+  const std::size_t P = hp.size() - N;  // leading zero taps: P more samples in front
+  std::vector<double> p(n + 2 * D + P);
+  for (std::size_t i = 0; i < D + P; ++i) p[i] = x.front();
+  for (std::size_t i = 0; i < D; ++i) p[P + n + D + i] = x.back();
+  std::copy(x.begin(), x.end(), p.begin() + static_cast<std::ptrdiff_t>(P + D));
   std::vector<double> y(n);
   // h is symmetric: sum_j h[j] p[n + 2D - j] = sum_j h[j] p[n + j].
-  for (std::size_t k = 0; k < n; ++k) y[k] = dot(h.data(), p.data() + k, N);
+  fir_outputs(hp.data(), hp.size() / 4, p.data(), 1, n, y.data());
   return y;
 }
 
@@ -108,7 +165,8 @@ FirDesign design_lowpass_kaiser(double fs, double f_pass, double f_stop, double 
   const double A = attenuation_db;
   FirDesign d;
   d.fs = fs, d.f_pass = f_pass, d.f_stop = f_stop, d.attenuation_db = A;
-  d.beta = A > 50 ? 0.1102 * (A - 8.7) : 0.5842 * std::pow(A - 21, 0.4) + 0.07886 * (A - 21);
+  // Kaiser's beta: 0 (a rectangular window) below 21 dB, where his formula has no value.
+  d.beta = A > 50 ? 0.1102 * (A - 8.7) : A >= 21 ? 0.5842 * std::pow(A - 21, 0.4) + 0.07886 * (A - 21) : 0.0;
   const double dw = 2 * pi * (f_stop - f_pass) / fs;
   std::size_t N = static_cast<std::size_t>(std::ceil((A - 7.95) / (2.285 * dw))) + 1;
   if (N % 2 == 0) ++N;
@@ -144,37 +202,84 @@ FirFilter::FirFilter(const FirDesign& d, std::size_t decimation)
     : taps_(d.taps), decimation_(decimation), fs_(d.fs) {
   if (taps_.empty()) throw std::invalid_argument("FirFilter: no taps");
   if (decimation_ == 0) throw std::invalid_argument("FirFilter: decimation must be >= 1");
-  buffer_.assign(taps_.size() - 1, 0.0);
+  padded_ = pad_taps(taps_);
+  stitch_.assign(2 * (padded_.size() - 1), 0.0);
+  reset();
 }
 
-void FirFilter::reset() {
-  buffer_.assign(taps_.size() - 1, 0.0);
+void FirFilter::reset(double steady_input) {
+  history_.assign(padded_.size() - 1, steady_input);
   count_ = 0;
 }
 
+std::size_t FirFilter::compute(const double* in, std::size_t n, double* out) {
+  const std::size_t Np = padded_.size(), H = Np - 1, M = decimation_, B = Np / 4;
+  const std::size_t first = first_output();
+  if (first >= n) return 0;
+  const std::size_t count = (n - 1 - first) / M + 1;
+  // Output k is at chunk index i = first + k M and reads the Np inputs [i - H, i]: from
+  // the stitch buffer (history, then the chunk's first inputs) while i < H, else from
+  // the chunk itself.
+  const std::size_t stitched = std::min(count, H > first ? (H - first + M - 1) / M : 0);
+  if (stitched > 0) {
+    std::copy(history_.begin(), history_.end(), stitch_.begin());
+    std::copy(in, in + std::min(n, H), stitch_.begin() + static_cast<std::ptrdiff_t>(H));
+    fir_outputs(padded_.data(), B, stitch_.data() + first, M, stitched, out);
+  }
+  if (count > stitched)
+    fir_outputs(padded_.data(), B, in + first + stitched * M - H, M, count - stitched, out + stitched);
+  return count;
+}
+
+void FirFilter::commit(const double* in, std::size_t n) {
+  const std::size_t H = history_.size();
+  if (n >= H) {
+    std::copy(in + n - H, in + n, history_.begin());
+  } else {
+    std::copy(history_.begin() + static_cast<std::ptrdiff_t>(n), history_.end(), history_.begin());
+    std::copy(in, in + n, history_.end() - static_cast<std::ptrdiff_t>(n));
+  }
+  count_ += static_cast<long long>(n);
+}
+
+double FirFilter::steady_output(double v) const {
+  const std::vector<double> x(padded_.size(), v);
+  double y = 0;
+  fir_outputs(padded_.data(), padded_.size() / 4, x.data(), 1, 1, &y);
+  return y;
+}
+
+std::size_t FirFilter::first_output() const {
+  const auto M = static_cast<long long>(decimation_);
+  return static_cast<std::size_t>((M - count_ % M) % M);
+}
+
+std::size_t FirFilter::run(const double* in, std::size_t n, double* out) {
+  const std::size_t written = compute(in, n, out);
+  commit(in, n);
+  return written;
+}
+
 std::size_t FirFilter::process(const double* in, std::size_t n, double* out) {
-  const std::size_t bad = first_non_finite({in, n});
-  if (bad != n)
+  // The outputs are checked instead of the inputs (a fraction 1/M of the values): NaN and
+  // Inf propagate through every multiply-add (h x is NaN or +-Inf for any tap, zero taps
+  // included), so an output is finite only if every input of its window is. The windows
+  // of consecutive outputs touch when M <= Np; the inputs after the last output are
+  // checked directly, and so is the whole chunk when M > Np.
+  const std::size_t written = compute(in, n, out);
+  const std::size_t M = decimation_;
+  const std::size_t covered = M > padded_.size() || written == 0 ? 0 : first_output() + (written - 1) * M + 1;
+  if (first_non_finite({out, written}) != written || first_non_finite({in + covered, n - covered}) != n - covered) {
+    const std::size_t bad = first_non_finite({in, n});
+    if (bad == n)
+      throw std::invalid_argument("FirFilter: an output overflowed (inputs near the largest double) in the chunk at sample " +
+                                  std::to_string(count_) + " since start; chunk rejected, state unchanged");
     throw std::invalid_argument("FirFilter: non-finite value " + num(in[bad]) + " at index " +
                                 std::to_string(bad) + " of the chunk (sample " +
                                 std::to_string(count_ + static_cast<long long>(bad)) +
                                 " since start); chunk rejected, state unchanged");
-  // buffer_ = the last N - 1 inputs, then this chunk: output for input i of the chunk is
-  // the dot product of h with buffer_[i .. i + N - 1] (h symmetric, so no reversal).
-  const std::size_t N = taps_.size(), M = decimation_, H = N - 1;
-  // buffer_ keeps its size (the largest H + chunk seen): growing it back from H on every
-  // call would value-initialise the chunk (a memset as costly as the copy).
-  if (buffer_.size() < H + n) buffer_.resize(H + n);
-  std::copy(in, in + n, buffer_.begin() + static_cast<std::ptrdiff_t>(H));
-  const std::size_t phase = static_cast<std::size_t>(count_ % static_cast<long long>(M));
-  std::size_t written = 0;
-  for (std::size_t i = phase == 0 ? 0 : M - phase; i < n; i += M)
-    out[written++] = dot(taps_.data(), buffer_.data() + i, N);
-  // The last H inputs, [n, n + H), to the front (std::copy: the ranges may overlap, the
-  // destination is to the left).
-  std::copy(buffer_.begin() + static_cast<std::ptrdiff_t>(n), buffer_.begin() + static_cast<std::ptrdiff_t>(n + H),
-            buffer_.begin());
-  count_ += static_cast<long long>(n);
+  }
+  commit(in, n);
   return written;
 }
 
@@ -203,11 +308,15 @@ std::size_t Decimator::process(const double* in, std::size_t n, double* out) {
   const std::size_t m1 = stages_[0].decimation();
   if (mid_.size() < n / m1 + 1) mid_.resize(n / m1 + 1);  // first calls only
   const std::size_t k = stages_[0].process(in, n, mid_.data());
-  return stages_[1].process(mid_.data(), k, out);
+  return stages_[1].run(mid_.data(), k, out);  // stage-1 outputs are finite (checked)
 }
 
-void Decimator::reset() {
-  for (auto& s : stages_) s.reset();
+void Decimator::reset(double steady_input) {
+  double v = steady_input;
+  for (auto& s : stages_) {
+    s.reset(v);
+    v = s.steady_output(v);
+  }
 }
 
 std::size_t Decimator::delay_input_samples() const {

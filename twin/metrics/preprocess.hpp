@@ -43,8 +43,10 @@ std::complex<double> fir_response(const FirDesign& d, double f);  // f in Hz
 
 // Streaming FIR, one channel; decimation M >= 1 keeps the outputs at input indices
 // 0, M, 2M, ... (counted from the first sample since construction/reset), computing only
-// those (N / M multiply-adds per input). Its buffer grows to the largest chunk seen, then
-// never allocates again. Chunked output equals one-shot output bit for bit.
+// those (N / M multiply-adds per input). Outputs are computed straight from the caller's
+// chunk (only the first N - 1 outputs of a chunk, whose window reaches into the previous
+// one, read a small stitch buffer), so a chunk is read once and never copied; no
+// allocation after the first calls. Chunked output equals one-shot output bit for bit.
 class FirFilter {
  public:
   explicit FirFilter(const FirDesign& d, std::size_t decimation = 1);
@@ -52,17 +54,29 @@ class FirFilter {
   // returns how many were written. NaN/Inf: std::invalid_argument naming the index,
   // state untouched.
   std::size_t process(const double* in, std::size_t n, double* out);
-  void reset();
+  // Back to the state after construction. With a value: as if the input had held that
+  // value forever (the filter in its steady state for it), which starts a filter on a
+  // signal with an offset without a start transient.
+  void reset(double steady_input = 0.0);
+  double steady_output(double v) const;  // the output once the input has held v forever
   std::size_t delay_samples() const { return (taps_.size() - 1) / 2; }  // input samples
   std::size_t decimation() const { return decimation_; }
   double output_rate() const { return fs_ / static_cast<double>(decimation_); }
 
  private:
-  std::vector<double> taps_;
-  std::vector<double> buffer_;  // last N - 1 inputs (+ the current chunk while processing)
+  friend class Decimator;
+  // process() without the input check (Decimator's later stages read checked values).
+  std::size_t run(const double* in, std::size_t n, double* out);
+  std::size_t compute(const double* in, std::size_t n, double* out);  // outputs; state kept
+  void commit(const double* in, std::size_t n);                       // history and count
+  std::size_t first_output() const;  // chunk index of the next chunk's first output
+  std::vector<double> taps_;     // as designed, N
+  std::vector<double> padded_;   // Np = N rounded up to a multiple of 4: zeros, then taps
+  std::vector<double> history_;  // the last Np - 1 inputs
+  std::vector<double> stitch_;   // history_ then the first Np - 1 inputs of a chunk
   std::size_t decimation_;
   double fs_;
-  long long count_ = 0;         // samples consumed
+  long long count_ = 0;          // samples consumed
 };
 
 // Decimation by `factor` in up to two Kaiser FIR stages, alias-free up to f_pass: stage 1
@@ -78,7 +92,7 @@ class Decimator {
   Decimator(double fs, std::size_t factor, double f_pass, double attenuation_db = 60.0);
   // out needs n / factor + 1 values; returns how many were written. NaN/Inf as FirFilter.
   std::size_t process(const double* in, std::size_t n, double* out);
-  void reset();
+  void reset(double steady_input = 0.0);  // as FirFilter::reset (both stages)
   double output_rate() const { return fs_ / static_cast<double>(factor_); }
   std::size_t delay_input_samples() const;
   double delay_s() const { return static_cast<double>(delay_input_samples()) / fs_; }

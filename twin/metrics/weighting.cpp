@@ -284,18 +284,29 @@ double minimum_sample_rate(Weighting w, bool full_mask, DesignMethod method) {
 }
 
 std::size_t first_non_finite(std::span<const double> x) {
-  // Exponent field all ones <=> NaN or Inf. Integer ops so the scan vectorises without
-  // -ffast-math; the index is looked for only when something was found.
-  std::uint64_t bad = 0;
-  for (double v : x) {
-    std::uint64_t u;
-    std::memcpy(&u, &v, sizeof u);
-    bad |= (((u >> 52) & 0x7ffu) + 1) >> 11;
+  // v - v is +0 for a finite v and NaN for NaN or +-Inf, so the sum of all of them is 0
+  // exactly when every value is finite (IEEE arithmetic: no -ffast-math here). In two
+  // 4-double GCC vectors: three operations per 4 values; the index is looked for only
+  // when something was found.
+  typedef double v4d __attribute__((vector_size(32)));
+  const double* p = x.data();
+  const std::size_t n = x.size();
+  v4d a{}, b{};
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v4d u, v;
+    std::memcpy(&u, p + i, sizeof u);
+    std::memcpy(&v, p + i + 4, sizeof v);
+    a += u - u;
+    b += v - v;
   }
-  if (!bad) return x.size();
-  for (std::size_t i = 0; i < x.size(); ++i)
-    if (!std::isfinite(x[i])) return i;
-  return x.size();
+  double t = 0;
+  for (; i < n; ++i) t += p[i] - p[i];
+  const v4d s = a + b;
+  if ((s[0] + s[1]) + (s[2] + s[3]) + t == 0) return n;
+  for (i = 0; i < n; ++i)
+    if (!std::isfinite(p[i])) return i;
+  return n;
 }
 
 // ---------------------------------------------------------------------------------------
