@@ -92,10 +92,10 @@ std::string location_key(metrics::Location l);  // "seat_surface"
 // acceleration, no axis, an axis the location's table has not).
 ComfortSetup choose_comfort_setup(const ChannelMeta& meta, const ComfortOverride& over, double tau_s = 1.0);
 
-// Decimation policy of ComfortChannel: the largest power of two M with fs / M >= 2048 Hz
-// (25.6 kHz -> 8, 3.2 kHz; 5120 Hz -> 2; 1 below 4096 Hz). The Decimator (two Kaiser
-// stages, 60 dB) is alias-free up to decimation_pass_hz = fs / M / 4 (>= 512 Hz, above
-// every weighting's mask top, 100.8 Hz).
+// Decimation policy of ComfortChannel: the largest power of two M with fs / M >= 1024 Hz
+// (25.6 kHz -> 16, 1.6 kHz; 5120 Hz -> 4; 1 below 2048 Hz). The Decimator (two Kaiser
+// stages, 60 dB) is alias-free up to decimation_pass_hz = fs / M / 4 (>= 256 Hz, above
+// every weighting's mask top, 100.8 Hz). Accuracy and cost: docs/comfort.md sections 4, 5.
 inline constexpr double decimated_min_rate_hz = 1024.0;
 std::size_t decimation_factor(double fs);
 inline double decimation_pass_hz(double fs_out) { return fs_out / 4; }

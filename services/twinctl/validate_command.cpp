@@ -291,11 +291,12 @@ void add_metrics_commands(CLI::App& app, int& exit_code) {
       "channel name) or a plain .csv (header, time column), .mat (variables) or .mcap (JSON, --topic). Same code\n"
       "as twin-monitor: without --from/--to, --zero-phase, --remove-mean and --keep-start-transient the numbers\n"
       "equal its final summary.\n"
-      "Decimation (as twin-monitor's decimate: true): a channel at 4096 Hz or more is low-passed and decimated by\n"
-      "the largest power of two M with fs/M >= 2048 Hz before weighting (25.6 kHz -> /8 = 3.2 kHz; 5120 Hz -> /2;\n"
-      "two Kaiser FIR stages, 60 dB, alias-free to fs/M/4, delay 42 input samples at 25.6 kHz). The weightings end\n"
+      "Decimation (as twin-monitor's decimate: true): a channel at 2048 Hz or more is low-passed and decimated by\n"
+      "the largest power of two M with fs/M >= 1024 Hz before weighting (25.6 kHz -> /16 = 1.6 kHz; 5120 Hz -> /4;\n"
+      "two Kaiser FIR stages, 60 dB, alias-free to fs/M/4, delay 84 input samples at 25.6 kHz). The weightings end\n"
       "at 100 Hz, so a_w, VDV and MTVV change by < 0.1 %; the peak (crest factor) is sampled at fs/M, which can\n"
-      "miss up to 1 - cos(pi f M/fs) of a peak at f (0.48 % at 100 Hz, 3.2 kHz). --no-decimate: weight at fs.\n"
+      "miss up to 1 - cos(pi f M/fs) of a peak at f (1.9 % at 100 Hz, 0.08 % at 20 Hz, at 1.6 kHz). --no-decimate:\n"
+      "weight at fs.\n"
       "Bad input (NaN, a gap in time, a rate too low for the weighting) is refused: exit 2, naming file, column\n"
       "and line or index.\n\n"
       "Example: twinctl comfort run.yaml --column seat.acc.z --plot seat.png --json seat.json");
@@ -321,7 +322,7 @@ void add_metrics_commands(CLI::App& app, int& exit_code) {
                     "start the filters at rest on the first sample (default: its value is subtracted first, which "
                     "removes the start transient of an offset such as gravity; as twin-monitor's settle_offset)");
   comfort->add_flag("--no-decimate", c.no_decimate,
-                    "weight at the channel's own rate (default: decimate to >= 2048 Hz first; as twin-monitor's "
+                    "weight at the channel's own rate (default: decimate to >= 1024 Hz first; as twin-monitor's "
                     "decimate: false)");
   comfort->add_option("--tau", c.tau_s, "running r.m.s. integration time, s")->capture_default_str();
   comfort->add_option("--plot", c.plot,

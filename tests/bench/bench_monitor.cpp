@@ -4,7 +4,7 @@
 // service feeds SensorBatch values. Counter real_time_factor = seconds of signal (all
 // nine channels) processed per second of wall time, on one core.
 // Arg: 1 = decimate before weighting (the default, ComfortSetup::decimate), 0 = full rate.
-// Run: build-m/bin/bench_monitor --benchmark_min_time=1 --benchmark_repetitions=3
+// Run: build/bin/bench_monitor --benchmark_min_time=1 --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
 
 #include <cmath>

@@ -51,35 +51,28 @@ typedef double v4d __attribute__((vector_size(32)));
 
 [[gnu::always_inline]] inline double sum4(v4d s) { return (s[0] + s[1]) + (s[2] + s[3]); }
 
+// B > 0: B blocks known at compile time, taps held in registers; B = 0: nb blocks, taps
+// loaded per output. The same order of operations either way.
 template <std::size_t B>
-[[gnu::always_inline]] inline void fir_fixed(const double* __restrict h, const double* __restrict x,
-                                             std::size_t step, std::size_t count, double* __restrict out) {
-  v4d hb[B];
-  for (std::size_t b = 0; b < B; ++b) hb[b] = load4(h + 4 * b);
-  for (std::size_t k = 0; k < count; ++k) {
-    const double* p = x + k * step;
-    v4d s0{}, s1{};
-    for (std::size_t b = 0; b + 1 < B; b += 2) {
-      s0 += load4(p + 4 * b) * hb[b];
-      s1 += load4(p + 4 * b + 4) * hb[b + 1];
-    }
-    if constexpr (B % 2 == 1) s0 += load4(p + 4 * (B - 1)) * hb[B - 1];
-    out[k] = sum4(s0 + s1);
-  }
-}
-
-// Any B, the same order of operations as fir_fixed<B>.
-[[gnu::always_inline]] inline void fir_any(const double* __restrict h, std::size_t B, const double* __restrict x,
-                                           std::size_t step, std::size_t count, double* __restrict out) {
+[[gnu::always_inline]] inline void fir_blocks(const double* __restrict h, std::size_t nb, const double* __restrict x,
+                                              std::size_t step, std::size_t count, double* __restrict out) {
+  if constexpr (B > 0) nb = B;
+  v4d hb[B > 0 ? B : 1];
+  if constexpr (B > 0)
+    for (std::size_t b = 0; b < B; ++b) hb[b] = load4(h + 4 * b);
+  auto tap = [&](std::size_t b) {
+    if constexpr (B > 0) return hb[b];
+    else return load4(h + 4 * b);
+  };
   for (std::size_t k = 0; k < count; ++k) {
     const double* p = x + k * step;
     v4d s0{}, s1{};
     std::size_t b = 0;
-    for (; b + 1 < B; b += 2) {
-      s0 += load4(p + 4 * b) * load4(h + 4 * b);
-      s1 += load4(p + 4 * b + 4) * load4(h + 4 * b + 4);
+    for (; b + 1 < nb; b += 2) {
+      s0 += load4(p + 4 * b) * tap(b);
+      s1 += load4(p + 4 * b + 4) * tap(b + 1);
     }
-    if (b < B) s0 += load4(p + 4 * b) * load4(h + 4 * b);
+    if (b < nb) s0 += load4(p + 4 * b) * tap(b);
     out[k] = sum4(s0 + s1);
   }
 }
@@ -87,19 +80,19 @@ template <std::size_t B>
 [[gnu::target_clones("avx2", "default")]] void fir_outputs(const double* h, std::size_t B, const double* x,
                                                           std::size_t step, std::size_t count, double* out) {
   switch (B) {
-    case 1: return fir_fixed<1>(h, x, step, count, out);
-    case 2: return fir_fixed<2>(h, x, step, count, out);
-    case 3: return fir_fixed<3>(h, x, step, count, out);
-    case 4: return fir_fixed<4>(h, x, step, count, out);
-    case 5: return fir_fixed<5>(h, x, step, count, out);
-    case 6: return fir_fixed<6>(h, x, step, count, out);
-    case 7: return fir_fixed<7>(h, x, step, count, out);
-    case 8: return fir_fixed<8>(h, x, step, count, out);
-    case 9: return fir_fixed<9>(h, x, step, count, out);
-    case 10: return fir_fixed<10>(h, x, step, count, out);
-    case 11: return fir_fixed<11>(h, x, step, count, out);
-    case 12: return fir_fixed<12>(h, x, step, count, out);
-    default: return fir_any(h, B, x, step, count, out);
+    case 1: return fir_blocks<1>(h, B, x, step, count, out);
+    case 2: return fir_blocks<2>(h, B, x, step, count, out);
+    case 3: return fir_blocks<3>(h, B, x, step, count, out);
+    case 4: return fir_blocks<4>(h, B, x, step, count, out);
+    case 5: return fir_blocks<5>(h, B, x, step, count, out);
+    case 6: return fir_blocks<6>(h, B, x, step, count, out);
+    case 7: return fir_blocks<7>(h, B, x, step, count, out);
+    case 8: return fir_blocks<8>(h, B, x, step, count, out);
+    case 9: return fir_blocks<9>(h, B, x, step, count, out);
+    case 10: return fir_blocks<10>(h, B, x, step, count, out);
+    case 11: return fir_blocks<11>(h, B, x, step, count, out);
+    case 12: return fir_blocks<12>(h, B, x, step, count, out);
+    default: return fir_blocks<0>(h, B, x, step, count, out);
   }
 }
 

@@ -82,7 +82,7 @@ class FirFilter {
 // Decimation by `factor` in up to two Kaiser FIR stages, alias-free up to f_pass: stage 1
 // by factor / 2 (stop band from fs / (factor / 2) - f_pass: a short filter), stage 2 by 2
 // (stop band from fs / factor - f_pass); a single stage when factor is odd or < 4. At
-// 25.6 kHz, factor 16, f_pass 250 Hz, 60 dB: 35 + 11 taps, about 5 multiply-adds per
+// 25.6 kHz, factor 16, f_pass 250 Hz, 60 dB: 37 + 13 taps, about 5 multiply-adds per
 // input sample, against 39 for a one-stage 621-tap decimating filter. Output k is the
 // filtered signal at input index k factor - delay_input_samples() (an integer).
 class Decimator {
