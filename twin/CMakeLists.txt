@@ -17,11 +17,13 @@ target_link_libraries(twin_mbs PUBLIC Eigen3::Eigen PRIVATE ${CHOLMOD_LIBRARY} $
 # the build type, except Debug.
 target_compile_options(twin_mbs PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
 
-# twin/models: the YAML model file compiler.
+# twin/models: the YAML model file compiler and the vehicle force elements (wheels on
+# roads with tires).
 file(GLOB twin_models_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/models/*.cpp)
 if(twin_models_sources)
   add_library(twin_models ${twin_models_sources})
-  target_link_libraries(twin_models PUBLIC twin_mbs PRIVATE yaml-cpp)
+  target_link_libraries(twin_models PUBLIC twin_mbs twin_tire twin_road PRIVATE yaml-cpp)
+  target_compile_options(twin_models PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
 endif()
 
 # twin/metrics: ISO 2631-1 frequency weightings and comfort metrics, pre-processing,

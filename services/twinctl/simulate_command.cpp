@@ -542,7 +542,7 @@ int run_simulate(const SimulateOptions& o) {
   // The model.
   std::shared_ptr<const Model> model;
   try {
-    model = std::make_shared<const Model>(twin::models::load_model(o.model));
+    model = std::make_shared<const Model>(twin::models::load_model(o.model, o.overrides));
   } catch (const twin::mbs::ModelError& e) {
     return fail2(e.what());
   } catch (const std::exception& e) {
@@ -845,6 +845,11 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
   sim->add_option("--solver", opts->solver, "linear solver: auto (dense below 48 coordinates, else sparse) | sparse (CHOLMOD ordering and symbolic analysis, LDL^T over them) | cholmod (CHOLMOD's numeric factorization too) | dense")
       ->check(CLI::IsMember({"auto", "sparse", "cholmod", "dense"}))
       ->capture_default_str();
+  sim->add_option("--set", opts->overrides,
+                  "PATH=VALUE: change the model file before it is compiled, e.g. --set forces.fork_spring.stiffness=120e3 "
+                  "--set drivers.s.enabled=false --set 'road={type: flat}' (dotted key path of a mapping entry; VALUE is YAML; "
+                  "repeatable)")
+      ->type_name("PATH=VALUE");
   sim->add_option("--every", opts->every, "write every Nth step (the initial state and the last step always)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

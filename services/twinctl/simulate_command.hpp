@@ -17,6 +17,7 @@ struct SimulateOptions {
   std::string out;          // .csv or .mcap
   std::string inputs;       // CSV of the model inputs ("" : none)
   std::string summary_json;  // also write the summary as JSON here ("" : no)
+  std::vector<std::string> overrides;  // --set PATH=VALUE, applied to the model file
   double duration = 0.0;    // s
   // Unset: the model file's solver settings (or the integrator's defaults).
   std::optional<double> dt, alpha, tolerance, penalty_xi, penalty_omega;

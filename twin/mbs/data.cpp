@@ -74,11 +74,14 @@ int output_size(const Model& m) {
 
 void evaluate_outputs(const Model& m, const Data& d, double* out) {
   for (const auto& o : m.outputs) {
+    // A point is linear in q with constant coefficients, so its velocity and acceleration
+    // are the same expression over qd and qdd (without the constant).
+    const Eigen::VectorXd& x = o.derivative == 0 ? d.q : o.derivative == 1 ? d.qd : d.qdd;
     if (o.kind == OutputInfo::Kind::point) {
-      const Vec3 p = o.expr.value(d.q.data());
+      const Vec3 p = o.derivative == 0 ? o.expr.value(x.data()) : o.expr.rate(x.data());
       for (int k = 0; k < m.dim; ++k) *out++ = p[k];
     } else {
-      *out++ = d.q[o.coord];
+      *out++ = x[o.coord];
     }
   }
 }

@@ -73,6 +73,7 @@ struct OutputInfo {
   std::string name;
   LocalExpr expr;  // point outputs: indexed over q (col == coord)
   int coord = -1;  // coordinate outputs
+  int derivative = 0;  // 0: position (or coordinate value), 1: velocity, 2: acceleration
 };
 
 // Integration settings a model file may give (command-line flags override them).

@@ -620,20 +620,24 @@ int ModelBuilder::add_input(const std::string& name, const std::string& unit) {
 void ModelBuilder::add_force(std::unique_ptr<Force> force) { forces_.push_back(std::move(force)); }
 
 // ---- outputs and initial conditions ----------------------------------------------------
-void ModelBuilder::add_point_output(const std::string& name, const VecExpr& e) {
+void ModelBuilder::add_point_output(const std::string& name, const VecExpr& e, int derivative) {
+  if (derivative < 0 || derivative > 2) throw ModelError("output '" + name + "': derivative must be 0, 1 or 2");
   ColumnMap cols;
   OutputInfo o;
   o.kind = OutputInfo::Kind::point;
   o.name = name;
   o.expr = globalize(compile(e, cols));
+  o.derivative = derivative;
   outputs_.push_back(o);
 }
 
-void ModelBuilder::add_coordinate_output(const std::string& name, CoordId c) {
+void ModelBuilder::add_coordinate_output(const std::string& name, CoordId c, int derivative) {
+  if (derivative < 0 || derivative > 2) throw ModelError("output '" + name + "': derivative must be 0, 1 or 2");
   OutputInfo o;
   o.kind = OutputInfo::Kind::coordinate;
   o.name = name;
   o.coord = c.index;
+  o.derivative = derivative;
   outputs_.push_back(o);
 }
 

@@ -130,8 +130,9 @@ class ModelBuilder {
   int compile_coord(CoordId c, ColumnMap& cols) const;  // local column of a coordinate
 
   // --- outputs and initial conditions -----------------------------------------------
-  void add_point_output(const std::string& name, const VecExpr& e);
-  void add_coordinate_output(const std::string& name, CoordId c);
+  // derivative: 0 the value, 1 its velocity, 2 its acceleration (from Data::qdd).
+  void add_point_output(const std::string& name, const VecExpr& e, int derivative = 0);
+  void add_coordinate_output(const std::string& name, CoordId c, int derivative = 0);
   void set_initial_position(CoordId c, double value, bool given = true);  // given: assembly keeps it
   void set_initial_velocity(CoordId c, double value);
   void set_independent(const std::vector<CoordId>& z);

@@ -12,6 +12,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -25,6 +26,12 @@
 
 #include "twin/mbs/forces.hpp"
 #include "twin/mbs/model_builder.hpp"
+#include "twin/models/wheel.hpp"
+#include "twin/road/crg.hpp"
+#include "twin/road/flat.hpp"
+#include "twin/road/iso8608.hpp"
+#include "twin/road/mesh.hpp"
+#include "twin/road/profile.hpp"
 
 namespace twin::models {
 
@@ -246,7 +253,7 @@ int axis_of(const std::string& a) { return a == "x" ? 0 : a == "y" ? 1 : a == "z
 
 const Keys kTop = {"format", "name",   "description", "dimension", "gravity", "points",
                    "vectors", "coordinates", "bodies",  "joints",    "inputs",  "drivers",
-                   "forces",  "outputs", "initial",    "solver"};
+                   "forces",  "outputs", "initial",    "solver",    "road",    "tires"};
 
 // A mapping whose keys have been checked: each is known and appears once.
 class Fields {
@@ -698,6 +705,14 @@ class Compiler {
   void joints(const YAML::Node& s);
   void drivers(const YAML::Node& s);
   void forces(const YAML::Node& s);
+  // `enabled: false` on a driver or force entry switches it off (a model file keeps the
+  // variants of one vehicle, e.g. a front suspension locked or working). Returns the
+  // entry without the key (a copy) and whether it is on.
+  std::pair<Entry, bool> switchable(const Entry& e, const std::string& what);
+  void road(const YAML::Node& s);
+  void tires(const YAML::Node& s);
+  std::string relative_file(const YAML::Node& n, const std::string& what);
+  void wheel(const Entry& e, const std::string& what);
   void outputs(const YAML::Node& s);
   void initial(const YAML::Node& s);
   void solver(const YAML::Node& s);
@@ -711,6 +726,8 @@ class Compiler {
   int ctx_line_ = 1;
   int dim_ = 2;
   std::unique_ptr<ModelBuilder> b_;
+  std::shared_ptr<const twin::road::Surface> road_;  // default: flat at z = 0
+  std::map<std::string, twin::models::TireLaw> tires_;
   std::map<std::string, Declared> names_;
   std::map<Kind, std::vector<std::string>> lists_;
   std::map<std::string, int> labels_, output_names_;
@@ -751,6 +768,8 @@ Model Compiler::compile(const YAML::Node& root) {
   inputs(top.get("inputs"));
   joints(top.get("joints"));
   drivers(top.get("drivers"));
+  road(top.get("road"));
+  tires(top.get("tires"));
   forces(top.get("forces"));
   outputs(top.get("outputs"));
   initial(top.get("initial"));
@@ -1108,9 +1127,11 @@ TimeFunction Compiler::time_function(const YAML::Node& n, const std::string& wha
 }
 
 void Compiler::drivers(const YAML::Node& s) {
-  for (const Entry& e : entries(s, "drivers", false)) {
-    Context ctx(*this, e.line);
-    const std::string what = "driver '" + e.name + "'";
+  for (const Entry& entry : entries(s, "drivers", false)) {
+    Context ctx(*this, entry.line);
+    const std::string what = "driver '" + entry.name + "'";
+    const auto [e, on] = switchable(entry, what);
+    if (!on) continue;
     const CoordId c = coord_named(e.key, e.name, what);
     const TimeFunction f = time_function(e.value, "the function of " + what);
     guard(e.line, [&] { b_->add_driver("driver " + e.name, c, f); });
@@ -1172,12 +1193,18 @@ std::array<int, 3> Compiler::load_inputs(const YAML::Node& n, const std::string&
 
 void Compiler::forces(const YAML::Node& s) {
   static const Keys types = {"spring_damper", "coordinate_spring_damper", "bushing", "friction",
-                             "hard_stop",     "point_load",               "body_torque"};
-  for (const Entry& e : entries(s, "forces")) {
-    Context ctx(*this, e.line);
-    const std::string what = "force '" + e.name + "'";
+                             "hard_stop",     "point_load",               "body_torque", "wheel"};
+  for (const Entry& entry : entries(s, "forces")) {
+    Context ctx(*this, entry.line);
+    const std::string what = "force '" + entry.name + "'";
+    const auto [e, on] = switchable(entry, what);
     const std::string type = type_of(e.value, what, types);
     label(e, what);
+    if (!on) continue;
+    if (type == "wheel") {
+      wheel(e, what);
+      continue;
+    }
     const std::string& L = e.name;
     auto spring_spec = [&](const Fields& f) {
       SpringDamperSpec sp;
@@ -1261,6 +1288,164 @@ void Compiler::forces(const YAML::Node& s) {
   }
 }
 
+std::pair<Entry, bool> Compiler::switchable(const Entry& e, const std::string& what) {
+  if (!e.value.IsMap() || !e.value["enabled"]) return {e, true};
+  const YAML::Node en = e.value["enabled"];
+  const std::string v = scalar(en, "'enabled' of " + what, "true or false");
+  if (v != "true" && v != "false") fail(en, what + ": 'enabled' must be true or false, got '" + v + "'");
+  Entry copy = e;
+  copy.value = YAML::Clone(e.value);
+  copy.value.remove("enabled");
+  return {copy, v == "true"};
+}
+
+// ---- road, tires, wheels ---------------------------------------------------------------------
+std::string Compiler::relative_file(const YAML::Node& n, const std::string& what) {
+  const std::string f = scalar(n, what, "a file name (relative to the model file)");
+  if (f.empty()) fail(n, what + " must not be empty");
+  const std::filesystem::path p(f);
+  if (p.is_absolute()) return f;
+  return (std::filesystem::path(file_).parent_path() / p).string();
+}
+
+void Compiler::road(const YAML::Node& s) {
+  namespace rd = twin::road;
+  if (!s.IsDefined() || s.IsNull()) {
+    road_ = std::make_shared<rd::FlatSurface>();
+    return;
+  }
+  static const Keys types = {"flat", "profile", "scooter_track", "crg", "mesh", "iso8608"};
+  const std::string what = "'road'";
+  Context ctx(*this, line(s));
+  const std::string type = type_of(s, what, types);
+  auto build = [&](auto&& f) {
+    try {
+      road_ = f();
+    } catch (const rd::RoadError& e) {
+      rethrow(line(s), std::string("road: ") + e.what());
+    }
+  };
+  if (type == "flat") {
+    const Fields f = fields(s, what, {"type", "z0", "slope", "bank", "mu"});
+    rd::FlatParams p;
+    p.z0 = opt_number(f, "z0", 0.0);
+    p.slope = opt_number(f, "slope", 0.0);
+    p.bank = opt_number(f, "bank", 0.0);
+    p.mu = opt_number(f, "mu", 1.0, 0.0);
+    build([&] { return std::make_shared<rd::FlatSurface>(p); });
+  } else if (type == "profile") {
+    const Fields f = fields(s, what, {"type", "x", "z", "mu"});
+    const auto x = numbers(need(f, "x", "the stations, m, increasing"), "'x' of the road", 2);
+    const auto z = numbers(need(f, "z", "the heights, m, one per station"), "'z' of the road", 2);
+    if (x.size() != z.size()) fail(f.get("z"), "road: 'z' has " + std::to_string(z.size()) + " values for " + std::to_string(x.size()) + " stations");
+    const double mu = opt_number(f, "mu", 1.0, 0.0);
+    build([&] { return std::make_shared<rd::ProfileSurface>(x, z, mu); });
+  } else if (type == "scooter_track") {
+    const Fields f = fields(s, what, {"type", "count", "height", "plateau_length", "pitch", "edge_length", "edge",
+                                      "first_step_x", "x_start", "x_end", "mu"});
+    rd::ScooterTrackParams p;
+    if (f.has("count")) p.count = integer(f.get("count"), "'count' of the road");
+    p.height = opt_number(f, "height", p.height);
+    p.plateau_length = opt_number(f, "plateau_length", p.plateau_length, 0.0);
+    p.pitch = opt_number(f, "pitch", p.pitch, 0.0, true);
+    p.edge_length = opt_number(f, "edge_length", p.edge_length, 0.0, true);
+    if (f.has("edge")) {
+      const std::string e = scalar(f.get("edge"), "'edge' of the road", "sharp or rounded");
+      if (e != "sharp" && e != "rounded") fail(f.get("edge"), "road: 'edge' must be sharp or rounded, got '" + e + "'");
+      p.edge = e == "sharp" ? rd::EdgeShape::sharp : rd::EdgeShape::rounded;
+    }
+    p.first_step_x = opt_number(f, "first_step_x", p.first_step_x);
+    p.x_start = opt_number(f, "x_start", p.x_start);
+    p.x_end = opt_number(f, "x_end", p.x_end);
+    p.mu = opt_number(f, "mu", p.mu, 0.0);
+    build([&] { return std::make_shared<rd::ProfileSurface>(rd::make_scooter_track(p)); });
+  } else if (type == "crg") {
+    const Fields f = fields(s, what, {"type", "file"});
+    const std::string path = relative_file(need(f, "file", "the OpenCRG file"), "'file' of the road");
+    build([&] { return std::make_shared<rd::CrgSurface>(rd::CrgSurface::load(path)); });
+  } else if (type == "mesh") {
+    const Fields f = fields(s, what, {"type", "file"});
+    const std::string path = relative_file(need(f, "file", "an .obj or .ply triangle mesh"), "'file' of the road");
+    const std::string ext = std::filesystem::path(path).extension().string();
+    if (ext != ".obj" && ext != ".ply") fail(f.get("file"), "road: a mesh file must be .obj or .ply, got '" + path + "'");
+    build([&] { return std::make_shared<rd::MeshSurface>(ext == ".obj" ? rd::load_obj(path) : rd::load_ply(path)); });
+  } else {  // iso8608
+    const Fields f = fields(s, what, {"type", "class", "waviness", "seed", "length", "dx", "x0", "mu"});
+    rd::Iso8608Params p;
+    if (f.has("class")) {
+      const std::string c = scalar(f.get("class"), "'class' of the road", "A to H");
+      if (c.size() != 1 || c[0] < 'A' || c[0] > 'H') fail(f.get("class"), "road: 'class' must be one of A to H, got '" + c + "'");
+      p.road_class = static_cast<rd::RoadClass>(c[0] - 'A');
+    }
+    p.waviness = opt_number(f, "waviness", p.waviness, 0.0, true);
+    if (f.has("seed")) p.seed = static_cast<std::uint64_t>(integer(f.get("seed"), "'seed' of the road"));
+    p.length = opt_number(f, "length", p.length, 0.0, true);
+    p.dx = opt_number(f, "dx", p.dx, 0.0, true);
+    p.x0 = opt_number(f, "x0", p.x0);
+    p.mu = opt_number(f, "mu", p.mu, 0.0);
+    build([&] { return std::make_shared<rd::Iso8608Surface>(p); });
+  }
+}
+
+void Compiler::tires(const YAML::Node& s) {
+  for (const Entry& e : entries(s, "tires")) {
+    Context ctx(*this, e.line);
+    const std::string what = "tire '" + e.name + "'";
+    const std::string type = type_of(e.value, what, {"magic_formula", "tmeasy"});
+    const Fields f = fields(e.value, what, {"type", "file"});
+    const std::string path = relative_file(need(f, "file", type == "magic_formula" ? "a .tir property file" : "a TMeasy YAML file"),
+                                           "'file' of " + what);
+    twin::models::TireLaw law;
+    try {
+      if (type == "magic_formula")
+        law.magic_formula = std::make_shared<twin::tire::MagicFormula>(twin::tire::load_magic_formula(path));
+      else
+        law.tmeasy = std::make_shared<twin::tire::TmeasyModel>(twin::tire::load_tmeasy(path));
+    } catch (const std::exception& ex) {
+      rethrow(e.line, what + ": " + ex.what());
+    }
+    tires_[e.name] = law;
+  }
+}
+
+void Compiler::wheel(const Entry& e, const std::string& what) {
+  if (dim_ != 2) fail_line(e.line, what + ": wheels of spatial models are not supported yet (planar models only)");
+  const Fields f = fields(e.value, what, {"type", "centre", "rim", "radius", "stiffness", "damping", "tire",
+                                          "rolling_resistance", "road_y"});
+  const PointId c = point(need(f, "centre", "the wheel centre, a point of the wheel body"), "'centre' of " + what);
+  const PointId r = point(need(f, "rim", "a point of the wheel body off its centre (gives the spin)"), "'rim' of " + what);
+  twin::models::PlanarWheelSpec sp;
+  sp.radius = number_min(need(f, "radius", "m, unloaded"), "'radius' of " + what, 0.0, true);
+  sp.stiffness = number_min(need(f, "stiffness", "N/m, radial"), "'stiffness' of " + what, 0.0, true);
+  sp.damping = opt_number(f, "damping", 0.0, 0.0);
+  sp.rolling_resistance = opt_number(f, "rolling_resistance", 0.0, 0.0);
+  sp.road_y = opt_number(f, "road_y", 0.0);
+  sp.road = road_;
+  if (f.has("tire")) {
+    const std::string t = scalar(f.get("tire"), "'tire' of " + what, "a tire declared under 'tires'");
+    const auto it = tires_.find(t);
+    if (it == tires_.end()) {
+      std::vector<std::string> names;
+      for (const auto& [n, l] : tires_) names.push_back(n);
+      fail(f.get("tire"), what + ": unknown tire '" + t + "' (tires: " + (names.empty() ? std::string("none declared") : join_names(names)) + ")");
+    }
+    sp.tire = it->second;
+  }
+  // The ring must not start buried in the road: a wheel whose centre is below the surface
+  // would be pushed the wrong way.
+  const Vec3 pc = b_->point(c).position;
+  const auto contact = [&] {
+    try {
+      return twin::models::ring_contact(*road_, sp.road_y, pc.x(), pc.y(), sp.radius, e.name);
+    } catch (const std::exception& ex) {
+      rethrow(e.line, what + ": at the initial position: " + ex.what());
+    }
+  }();
+  if (contact.touching && contact.distance < 0.5 * sp.radius)
+    fail_line(e.line, what + ": the wheel centre starts " + fmt(contact.distance) + " m from the road, less than half its radius " + fmt(sp.radius) + " m: check its position");
+  guard(e.line, [&] { twin::models::add_planar_wheel(*b_, e.name, c, r, sp); });
+}
+
 // ---- outputs, initial conditions, solver ---------------------------------------------------
 void Compiler::add_output(const YAML::Node& at, const std::string& name, const YAML::Node& value, bool check_name) {
   const int l = line(at);
@@ -1269,8 +1454,38 @@ void Compiler::add_output(const YAML::Node& at, const std::string& name, const Y
     fail(at, "duplicate output '" + name + "' (first at line " + std::to_string(p->second) + ")");
   const std::string what = "output '" + name + "'";
   if (value.IsMap()) {
-    const VecExpr e = location(value, what);
-    guard(l, [&] { b_->add_point_output(name, e); });
+    // {body: B, at: [..]} or {point: P} or {coordinate: c}, each with an optional
+    // quantity: position (default; a coordinate's value), velocity or acceleration.
+    if (!value["quantity"] && !value["point"] && !value["coordinate"]) {
+      const VecExpr e = location(value, what);
+      guard(l, [&] { b_->add_point_output(name, e); });
+      return;
+    }
+    const Fields f = fields(value, what, {"body", "at", "point", "coordinate", "quantity"});
+    int derivative = 0;
+    if (f.has("quantity")) {
+      const std::string q = scalar(f.get("quantity"), "'quantity' of " + what, "position, velocity or acceleration");
+      if (q != "position" && q != "velocity" && q != "acceleration")
+        fail(f.get("quantity"), what + ": 'quantity' must be position, velocity or acceleration, got '" + q + "'");
+      derivative = q == "position" ? 0 : q == "velocity" ? 1 : 2;
+    }
+    const int forms = int(f.has("point")) + int(f.has("coordinate")) + int(f.has("body") || f.has("at"));
+    if (forms != 1) fail(value, what + ": give one of {point: P}, {coordinate: c} or {body: B, at: [..]}");
+    if (f.has("coordinate")) {
+      const std::string cs = scalar(f.get("coordinate"), "'coordinate' of " + what, "a coordinate name");
+      const CoordId c = coord_named(f.get("coordinate"), cs, what);
+      guard(l, [&] { b_->add_coordinate_output(name, c, derivative); });
+      return;
+    }
+    VecExpr e;
+    if (f.has("point")) {
+      e = VecExpr::point(point(f.get("point"), "'point' of " + what));
+    } else {
+      const int bi = body(need(f, "body", "the body the point is fixed to"), "'body' of " + what);
+      const Vec3 at = vec(need(f, "at", "its world position in the initial configuration"), "'at' of " + what);
+      e = guard(l, [&] { return b_->body_point(bi, at); });
+    }
+    guard(l, [&] { b_->add_point_output(name, e, derivative); });
     return;
   }
   const std::string s = scalar(value, what, "a point name, a coordinate name or {body: B, at: [..]}");
@@ -1394,7 +1609,48 @@ void Compiler::solver(const YAML::Node& s) {
 
 }  // namespace
 
-Model parse_model(const std::string& yaml_text, const std::string& source_name) {
+namespace {
+
+// Sets one PATH=VALUE override in the YAML tree (see model_file.hpp).
+void apply_override(YAML::Node root, const std::string& item, const std::string& source_name) {
+  const auto fail = [&](const std::string& msg) {
+    throw ModelError(source_name + ": override '" + item + "': " + msg);
+  };
+  const auto eq = item.find('=');
+  if (eq == std::string::npos || eq == 0) fail("expected PATH=VALUE, e.g. forces.fork_spring.stiffness=120e3");
+  const std::string path = item.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(item.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    fail("the value is not YAML: " + e.msg);
+  }
+  std::vector<std::string> keys;
+  for (std::size_t a = 0;;) {
+    const auto b = path.find('.', a);
+    keys.push_back(path.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (keys.back().empty()) fail("empty key in the path");
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  // (yaml-cpp: Node::operator= assigns the value into the referenced node; reset()
+  // rebinds the handle, which is what walking down the tree needs.)
+  YAML::Node node;
+  node.reset(root);
+  std::string walked;
+  for (std::size_t i = 0; i + 1 < keys.size(); ++i) {
+    walked += (i ? "." : "") + keys[i];
+    if (!node.IsMap() || !node[keys[i]]) fail("no mapping '" + walked + "' in the model file");
+    node.reset(node[keys[i]]);
+  }
+  if (!node.IsMap()) fail("'" + walked + "' is not a mapping");
+  node[keys.back()] = value;
+}
+
+}  // namespace
+
+Model parse_model(const std::string& yaml_text, const std::string& source_name,
+                  const std::vector<std::string>& overrides) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -1402,16 +1658,18 @@ Model parse_model(const std::string& yaml_text, const std::string& source_name) 
     const int l = e.mark.is_null() || e.mark.line < 0 ? 1 : e.mark.line + 1;
     throw ModelError(source_name + ":" + std::to_string(l) + ": malformed YAML: " + e.msg);
   }
+  if (!overrides.empty() && !root.IsMap()) throw ModelError(source_name + ": overrides need a model file that is a mapping");
+  for (const std::string& o : overrides) apply_override(root, o, source_name);
   return Compiler(source_name).compile(root);
 }
 
-Model load_model(const std::string& path) {
+Model load_model(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open the model file");
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw ModelError(path + ": cannot read the model file");
-  return parse_model(ss.str(), path);
+  return parse_model(ss.str(), path, overrides);
 }
 
 }  // namespace twin::models

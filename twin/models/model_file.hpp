@@ -10,6 +10,7 @@
 // malformed YAML. Errors the builder finds once the whole model is known (ModelBuilder::
 // build) start with "FILE: " when the builder gives no line.
 #include <string>
+#include <vector>
 
 #include "twin/mbs/model.hpp"
 
@@ -19,11 +20,17 @@ namespace twin::models {
 inline constexpr const char* kModelFormat = "twin-model/1";
 
 // Reads and compiles the model file at `path` (the Model's source is `path`).
-twin::mbs::Model load_model(const std::string& path);
+// overrides: "PATH=VALUE" items applied to the YAML tree before it is compiled, for
+// parameter studies and variants: PATH is the dotted key path of a mapping entry
+// (forces.fork_spring.stiffness, road, drivers.s.enabled; the last key may be new),
+// VALUE any YAML (a number, an expression, {type: flat}). Keys that contain a dot cannot
+// be reached. Errors in an overridden value name the file and line 1 of the value.
+twin::mbs::Model load_model(const std::string& path, const std::vector<std::string>& overrides = {});
 
 // Compiles the YAML text of a model file; `source_name` names it in messages and in
 // Model::source.
-twin::mbs::Model parse_model(const std::string& yaml_text, const std::string& source_name);
+twin::mbs::Model parse_model(const std::string& yaml_text, const std::string& source_name,
+                             const std::vector<std::string>& overrides = {});
 
 // Evaluates a number as the format writes it: a decimal number or an arithmetic
 // expression (+ - * / ^, parentheses, pi, deg, sqrt sin cos tan asin acos atan atan2 abs

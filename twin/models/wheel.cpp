@@ -1,0 +1,193 @@
+#include "twin/models/wheel.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "twin/road/profile.hpp"
+
+namespace twin::models {
+namespace {
+
+using mbs::ModelError;
+
+std::string num(double v) {
+  std::ostringstream o;
+  o.precision(6);
+  o << v;
+  return o.str();
+}
+
+// Closest point of segment [a, b] to c (x-z plane).
+void closest_on_segment(double ax, double az, double bx, double bz, double cx, double cz, double& px, double& pz) {
+  const double ex = bx - ax, ez = bz - az, ee = ex * ex + ez * ez;
+  double s = ee > 0 ? ((cx - ax) * ex + (cz - az) * ez) / ee : 0.0;
+  s = std::clamp(s, 0.0, 1.0);
+  px = ax + s * ex;
+  pz = az + s * ez;
+}
+
+[[noreturn]] void no_road(const std::string& label, double x, double y) {
+  throw std::runtime_error("wheel '" + label + "': no road under the wheel at x = " + num(x) + " m, y = " + num(y) +
+                           " m (outside the road surface or in a hole of it)");
+}
+
+// Rolling-resistance moment and the tangential force of a tire law, for a planar wheel.
+struct Tangential {
+  double fx = 0.0;       // N, along t
+  double dfx_dvs = 0.0;  // dFx/d(vx) at fixed spin: the slip-velocity derivative
+  double my = 0.0;       // N m, rolling resistance, opposing the rolling spin (>= 0 magnitude)
+};
+
+Tangential tangential(const TireLaw& law, double fz, double vx, double omega_roll, double mu, double fr, double R) {
+  Tangential out;
+  if (law.empty()) {
+    out.my = fr * fz * R;
+    return out;
+  }
+  tire::TireInput in;
+  in.fz = fz;
+  in.vx = vx;
+  in.omega = omega_roll;
+  in.mu_scale = mu;
+  const tire::TireOutput o = law.magic_formula ? tire::mf_forces(*law.magic_formula, in, {.combined = false})
+                                               : tire::tmeasy_steady(*law.tmeasy, in);
+  out.fx = o.fx;
+  out.dfx_dvs = o.d_dvx.fx;
+  out.my = o.my != 0.0 ? std::abs(o.my) : fr * fz * R;
+  return out;
+}
+
+class PlanarWheel final : public mbs::Force {
+ public:
+  PlanarWheel(PlanarWheelSpec s) : s_(std::move(s)) {}
+
+  void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override {
+    const int* d = dofs_.data();
+    const double cx = x.q[d[0]], cz = x.q[d[1]], ux = x.q[d[2]] - cx, uz = x.q[d[3]] - cz;
+    const double vcx = x.qd[d[0]], vcz = x.qd[d[1]], dux = x.qd[d[2]] - vcx, duz = x.qd[d[3]] - vcz;
+    const RingContact c = ring_contact(*s_.road, s_.road_y, cx, cz, s_.radius, label_);
+    if (!c.touching) return;
+    const double delta = s_.radius - c.distance;
+    const double delta_rate = -(c.nx * vcx + c.nz * vcz);
+    const double fn = s_.stiffness * delta + s_.damping * delta_rate;
+    if (fn <= 0.0) return;  // the ring leaves the road faster than the spring pushes: no pull
+    // Spin: omega = (u x du) / |u|^2; g = d(omega)/d(du) = (-uz, ux) / |u|^2.
+    const double uu = ux * ux + uz * uz;
+    const double gx = -uz / uu, gz = ux / uu;
+    const double omega = gx * dux + gz * duz;
+    const double tx = c.nz, tz = -c.nx;  // road tangent, forward
+    const double vx = tx * vcx + tz * vcz;
+    const Tangential tt = tangential(s_.tire, fn, vx, -omega, c.mu, s_.rolling_resistance, s_.radius);
+    // Rolling resistance opposes the spin; tanh over 0.01 rad/s stands for sign(omega).
+    const double tau_rr = -tt.my * std::tanh(omega / 0.01);
+    // The normal force passes through C; the tangential force acts at p = C - dist n, i.e.
+    // at C plus the moment dist * Fx about z; both moments act on the wheel through u.
+    const double tau = c.distance * tt.fx + tau_rr;
+    const double Fx = fn * c.nx + tt.fx * tx, Fz = fn * c.nz + tt.fx * tz;
+    if (!std::isfinite(Fx) || !std::isfinite(Fz) || !std::isfinite(tau))
+      throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
+                               " s (Fn " + num(fn) + " N, Fx " + num(tt.fx) + " N)");
+    Q[0] += Fx - tau * gx;
+    Q[1] += Fz - tau * gz;
+    Q[2] += tau * gx;
+    Q[3] += tau * gz;
+    // Tangents (symmetric, as the solvers take them): the radial spring and damper along
+    // n at C; the tire's slip damping along w = (t - dist g on C, dist g on the rim),
+    // the direction both its force and its slip velocity move along (exact for d = Re).
+    const double n[2] = {c.nx, c.nz};
+    if (K) add_outer(K, n, s_.stiffness);
+    if (C) {
+      add_outer(C, n, s_.damping);
+      const double k = -tt.dfx_dvs;
+      if (k > 0.0) {
+        const double w[4] = {tx - c.distance * gx, tz - c.distance * gz, c.distance * gx, c.distance * gz};
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j) C[i * 4 + j] += k * w[i] * w[j];
+      }
+    }
+  }
+
+ private:
+  // M[0..1][0..1] (the centre's columns) += a n n^T.
+  static void add_outer(double* M, const double* n, double a) {
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j) M[i * 4 + j] += a * n[i] * n[j];
+  }
+  PlanarWheelSpec s_;
+};
+
+}  // namespace
+
+RingContact ring_contact(const road::Surface& road, double road_y, double xc, double zc, double radius,
+                         const std::string& label) {
+  RingContact c;
+  if (const auto* profile = dynamic_cast<const road::ProfileSurface*>(&road)) {
+    const auto& X = profile->x();
+    const auto& Z = profile->z();
+    const road::Bounds bb = profile->bounds();
+    if (!(xc >= X.front() && xc <= X.back()) || road_y < bb.y_min || road_y > bb.y_max) no_road(label, xc, road_y);
+    // Segments that reach into [xc - R, xc + R].
+    std::size_t i = static_cast<std::size_t>(std::upper_bound(X.begin(), X.end(), xc - radius) - X.begin());
+    i = i > 0 ? i - 1 : 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (; i + 1 < X.size() && X[i] <= xc + radius; ++i) {
+      double px, pz;
+      closest_on_segment(X[i], Z[i], X[i + 1], Z[i + 1], xc, zc, px, pz);
+      const double dd = (xc - px) * (xc - px) + (zc - pz) * (zc - pz);
+      if (dd < best) best = dd, c.px = px, c.pz = pz;
+    }
+    const double dist = std::sqrt(best);
+    if (!(dist < radius)) return c;
+    if (dist <= 1e-12) no_road(label, xc, road_y);  // the centre on the road: nothing to push along
+    c.touching = true;
+    c.distance = dist;
+    c.nx = (xc - c.px) / dist;
+    c.nz = (zc - c.pz) / dist;
+    if (const auto p = profile->query(c.px, road_y)) c.mu = p->mu;
+    return c;
+  }
+  const auto p = road.query(xc, road_y);
+  if (!p) no_road(label, xc, road_y);
+  const double nl = std::hypot(p->normal.x(), p->normal.z());
+  const double nx = p->normal.x() / nl, nz = p->normal.z() / nl;
+  const double dist = (zc - p->z) * nz;  // from C to the tangent plane through (xc, z)
+  if (!(dist < radius)) return c;
+  c.touching = true;
+  c.distance = dist;
+  c.nx = nx;
+  c.nz = nz;
+  c.px = xc - dist * nx;
+  c.pz = zc - dist * nz;
+  c.mu = p->mu;
+  return c;
+}
+
+void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::PointId rim,
+                      const PlanarWheelSpec& s) {
+  const std::string what = "wheel '" + label + "'";
+  if (b.dim() != 2) throw ModelError(what + ": a planar wheel needs a planar model (dimension: 2)");
+  if (!(s.radius > 0.0) || !std::isfinite(s.radius)) throw ModelError(what + ": radius must be positive, got " + num(s.radius));
+  if (!(s.stiffness > 0.0) || !std::isfinite(s.stiffness))
+    throw ModelError(what + ": stiffness must be positive (N/m), got " + num(s.stiffness));
+  if (!(s.damping >= 0.0) || !std::isfinite(s.damping))
+    throw ModelError(what + ": damping must be >= 0 (N s/m), got " + num(s.damping));
+  if (!(s.rolling_resistance >= 0.0) || !std::isfinite(s.rolling_resistance))
+    throw ModelError(what + ": rolling_resistance must be >= 0, got " + num(s.rolling_resistance));
+  if (!s.road) throw ModelError(what + ": no road");
+  if (s.tire.magic_formula && s.tire.tmeasy) throw ModelError(what + ": give one tire law, not two");
+  const mbs::PointInfo& pc = b.point(centre);
+  const mbs::PointInfo& pr = b.point(rim);
+  if (pc.fixed || pr.fixed) throw ModelError(what + ": the centre and the rim point must be moving points of the wheel body");
+  if ((pr.position - pc.position).norm() < 1e-6)
+    throw ModelError(what + ": the rim point must be off the centre (it gives the wheel's spin)");
+  auto w = std::make_unique<PlanarWheel>(s);
+  w->set_dofs({b.point_coord(centre, 0).index, b.point_coord(centre, 1).index, b.point_coord(rim, 0).index,
+               b.point_coord(rim, 1).index});
+  w->set_label(label);
+  b.add_force(std::move(w));
+}
+
+}  // namespace twin::models

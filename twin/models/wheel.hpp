@@ -1,0 +1,76 @@
+#pragma once
+// Wheel force elements: the contact of a wheel with a road surface (twin/road) and the
+// tire forces there (twin/tire), as twin::mbs force elements over natural coordinates.
+//
+// Planar wheel (models of `dimension: 2`, x forward, y up; the road's x-z plane at the
+// road coordinate y = road_y). The wheel is a planar body with its centre C and a rim
+// point (any wheel-fixed point off the centre): the spin rate is the rate of the
+// direction u = rim - C, omega = (u x du/dt) / |u|^2 (positive counterclockwise, so a
+// wheel rolling forward, +x, spins at a negative rate).
+//
+// Vertical contact: a rigid ring of radius R on the road, with a radial spring-damper.
+// The contact point p is the road point closest to C; the penetration is
+// delta = R - |C - p| and the normal n = (C - p) / |C - p|; the normal force
+// Fn = k delta + c d(delta)/dt, never pulling (Fn >= 0). On a longitudinal profile
+// (ProfileSurface: the scooter track) p is found exactly on the profile's polyline, so
+// the ring meets a step's edge before its centre is over it (geometric enveloping of a
+// rigid ring; the tire's own enveloping is not modelled). On other surfaces p is the
+// foot of C on the tangent plane under C (a single contact point following the road).
+//
+// Tangential force: in the road tangent t = (n_y, -n_x) (forward), from the tire law at
+// load Fn, travel speed vx = t . dC/dt and rolling spin -omega: Magic Formula (pure
+// longitudinal slip, .tir file) or TMeasy steady state; none gives rolling resistance
+// only. The rolling-resistance moment My of the law (or f_r Fn R when the law has none)
+// opposes the spin.
+//
+// Errors: the spec is checked when the element is added (ModelError naming the label);
+// during a run a wheel over no road (the surface answers "no road" under it) throws
+// std::runtime_error naming the wheel, the position and the time, and so does a force
+// that is not finite.
+#include <memory>
+#include <string>
+
+#include "twin/mbs/model_builder.hpp"
+#include "twin/road/surface.hpp"
+#include "twin/tire/magic_formula.hpp"
+#include "twin/tire/tmeasy.hpp"
+
+namespace twin::models {
+
+// The tangential force law of a wheel: at most one of the two.
+struct TireLaw {
+  std::shared_ptr<const tire::MagicFormula> magic_formula;
+  std::shared_ptr<const tire::TmeasyModel> tmeasy;
+  bool empty() const { return !magic_formula && !tmeasy; }
+};
+
+struct PlanarWheelSpec {
+  double radius = 0.0;              // m, unloaded radius of the contact ring (> 0)
+  double stiffness = 0.0;           // N/m, radial (> 0)
+  double damping = 0.0;             // N s/m, radial (>= 0)
+  double rolling_resistance = 0.0;  // -, f_r when the tire law gives no My (My = f_r Fn R)
+  double road_y = 0.0;              // m, the road's lateral coordinate of the wheel's track
+  std::shared_ptr<const road::Surface> road;  // required
+  TireLaw tire;                                // empty: no tangential force
+};
+
+// Adds the wheel at `centre` with the wheel-fixed point `rim` (both points of the wheel
+// body; |rim - centre| fixed by it). Throws ModelError on a bad spec or a planar model
+// missing.
+void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::PointId rim,
+                      const PlanarWheelSpec& spec);
+
+// The contact of a ring with a road in the x-z plane at y = road_y: the closest road
+// point to the centre (xc, zc) within the radius. Exposed for tests and outputs.
+struct RingContact {
+  bool touching = false;
+  double distance = 0.0;       // |C - p|, m (when touching)
+  double px = 0.0, pz = 0.0;   // contact point p
+  double nx = 0.0, nz = 1.0;   // unit normal from p to C
+  double mu = 1.0;             // road friction scale at p
+};
+// Throws std::runtime_error (naming `label`) when the road has no answer under the wheel.
+RingContact ring_contact(const road::Surface& road, double road_y, double xc, double zc, double radius,
+                         const std::string& label);
+
+}  // namespace twin::models
