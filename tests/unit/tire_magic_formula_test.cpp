@@ -202,6 +202,26 @@ TEST_P(TireMagicFormula, PartialsMatchCentralDifferences) {
   }
 }
 
+// The planar wheel's lean path gives mf_forces' numbers at zero slip angle and camber.
+TEST_P(TireMagicFormula, LongitudinalOnlyEqualsTheFullModelAtZeroSlipAngle) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 200; ++i) {
+    TireInput in;
+    in.fz = m_[FNOMIN] * (1.0 + 0.8 * u(rng));
+    in.vx = i % 10 == 0 ? 0.2 * u(rng) : 20.0 * u(rng);  // some below VXLOW
+    in.omega = in.vx / 0.3 * (1.0 + 0.3 * u(rng));
+    in.mu_scale = 1.0 + 0.2 * u(rng);
+    const TireOutput full = mf_forces(m_, in, {.combined = false});
+    const TireOutput lean = mf_longitudinal(m_, in);
+    ASSERT_DOUBLE_EQ(lean.fx, full.fx) << i;
+    ASSERT_DOUBLE_EQ(lean.my, full.my) << i;
+    ASSERT_DOUBLE_EQ(lean.kappa, full.kappa) << i;
+    ASSERT_DOUBLE_EQ(lean.d_dvx.fx, full.d_dvx.fx) << i;
+    ASSERT_DOUBLE_EQ(lean.d_domega.fx, full.d_domega.fx) << i;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Files, TireMagicFormula,
                          ::testing::Values("mf_185_80R14.tir", "HMMWV_Pac02Tire.tir"),
                          [](const auto& info) {

@@ -42,10 +42,8 @@ gravity: [0, -9.81]
 points:
   R: [0, 0.1]                      # rear wheel centre (rear axle)
   Rr: [0.05, 0.1]                  # a point of the rear wheels (their spin)
-  D: [0.40, 0.14]                  # footrest, on the deck (accelerometer)
   Sb: [0.80 - 0.20*sin(15*deg), 0.1 + 0.20*cos(15*deg)]   # steering head, bottom (frame)
   St: [0.80 - 0.45*sin(15*deg), 0.1 + 0.45*cos(15*deg)]   # steering head, top (frame)
-  H: [0.80 - 0.95*sin(15*deg), 0.1 + 0.95*cos(15*deg)]    # handlebar (frame; accelerometer)
   F: [0.80, 0.1]                   # front wheel centre (fork; accelerometer)
   G: [0.80 - 0.25*sin(15*deg), 0.1 + 0.25*cos(15*deg)]    # fork top, slides on the head axis
   Fr: [0.85, 0.1]                  # a point of the front wheel (its spin)
@@ -55,7 +53,7 @@ bodies:
   # combined mass, cog and inertia about the combined cog (parallel axes).
   frame_and_rider:
     type: planar_body
-    points: [R, St, Sb, H, D]
+    points: [R, St, Sb]
     mass: 14 + 80
     cog: [0.40, (14*0.20 + 80*1.05)/94]
     inertia: 1.2 + 14*(0.20 - (14*0.20 + 80*1.05)/94)^2 + 12 + 80*(1.05 - (14*0.20 + 80*1.05)/94)^2
@@ -103,9 +101,12 @@ outputs:
   rear_axle: R
   front_axle: F
   fork_travel: s
-  handlebar_acc: {point: H, quantity: acceleration}      # m/s^2, world axes (y: vertical)
+  # Accelerometer sites (m/s^2, world axes, y vertical; gravity not included). The
+  # handlebar and the footrest are frame locations (no coordinates of their own):
+  # handlebar on the steering axis 0.95 m from the wheel centre, footrest on the deck.
+  handlebar_acc: {body: frame_and_rider, at: [0.80 - 0.95*sin(15*deg), 0.1 + 0.95*cos(15*deg)], quantity: acceleration}
   fork_acc: {point: F, quantity: acceleration}
-  footrest_acc: {point: D, quantity: acceleration}
+  footrest_acc: {body: frame_and_rider, at: [0.40, 0.14], quantity: acceleration}
   speed: {point: R, quantity: velocity}
 
 initial:

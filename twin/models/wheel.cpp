@@ -52,7 +52,7 @@ Tangential tangential(const TireLaw& law, double fz, double vx, double omega_rol
   in.vx = vx;
   in.omega = omega_roll;
   in.mu_scale = mu;
-  const tire::TireOutput o = law.magic_formula ? tire::mf_forces(*law.magic_formula, in, {.combined = false})
+  const tire::TireOutput o = law.magic_formula ? tire::mf_longitudinal(*law.magic_formula, in)
                                                : tire::tmeasy_steady(*law.tmeasy, in);
   out.fx = o.fx;
   out.dfx_dvs = o.d_dvx.fx;

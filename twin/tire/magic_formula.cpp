@@ -230,6 +230,81 @@ S min1(const S& e) {
   return value(e) > 1.0 ? S(1.0) : e;
 }
 
+// The load, pressure, friction and camber terms every part of the model starts from.
+struct LoadTerms {
+  double fz0, fz0p, dfz, p0, dpi, lmux, lmuy, lmuxp, lmuyp, gs, gx, gy, gz;
+};
+
+LoadTerms load_terms(const MagicFormula& m, double fz, double gamma_in, double mu_scale) {
+  const auto& c = m.c;
+  const bool v61 = m.version == MfVersion::mf61;
+  LoadTerms t;
+  t.fz0 = c[FNOMIN];
+  t.fz0p = t.fz0 * c[LFZO];     // (4.E1)
+  t.dfz = (fz - t.fz0p) / t.fz0p;  // (4.E2a)
+  t.p0 = c[NOMPRES];
+  t.dpi = t.p0 > 0.0 ? (c[INFLPRES] - t.p0) / t.p0 : 0.0;  // (4.E2b)
+  t.lmux = c[LMUX] * mu_scale;  // lambda*_mu (4.E7)
+  t.lmuy = c[LMUY] * mu_scale;
+  // lambda'_mu = A lambda* / (1 + (A - 1) lambda*), A = 10 (4.E8) [MF 6.1]; MF 5.2 uses
+  // lambda_mu itself.
+  t.lmuxp = v61 ? 10.0 * t.lmux / (1.0 + 9.0 * t.lmux) : t.lmux;
+  t.lmuyp = v61 ? 10.0 * t.lmuy / (1.0 + 9.0 * t.lmuy) : t.lmuy;
+  t.gs = v61 ? std::sin(gamma_in) : gamma_in;  // gamma* (4.E4)
+  t.gx = v61 ? t.gs : gamma_in * c[LGAX];
+  t.gy = v61 ? t.gs : gamma_in * c[LGAY];
+  t.gz = v61 ? t.gs : gamma_in * c[LGAZ];
+  return t;
+}
+
+template <class S>
+struct PureLongitudinal {
+  S fx0;
+  double kxk, cx, dx, ex0, shx, svx;
+};
+
+// Pure longitudinal slip (4.E9)-(4.E18).
+template <class S>
+PureLongitudinal<S> pure_longitudinal(const MagicFormula& m, double fz, const LoadTerms& L, const S& kappa) {
+  const auto& c = m.c;
+  const double dfz = L.dfz, dpi = L.dpi;
+  PureLongitudinal<S> p;
+  p.shx = (c[PHX1] + c[PHX2] * dfz) * c[LHX];
+  const S kx = kappa + p.shx;
+  p.cx = c[PCX1] * c[LCX];
+  const double mux = (c[PDX1] + c[PDX2] * dfz) * (1.0 + c[PPX3] * dpi + c[PPX4] * dpi * dpi) *
+                     (1.0 - c[PDX3] * L.gx * L.gx) * L.lmux;
+  p.dx = mux * fz;
+  p.ex0 = (c[PEX1] + c[PEX2] * dfz + c[PEX3] * dfz * dfz) * c[LEX];
+  const S ex = min1(S(p.ex0 * (1.0 - c[PEX4] * sgn(kx))));
+  p.kxk = fz * (c[PKX1] + c[PKX2] * dfz) * std::exp(c[PKX3] * dfz) *
+          (1.0 + c[PPX1] * dpi + c[PPX2] * dpi * dpi) * c[LKX];
+  const double bx = p.kxk / (p.cx * p.dx + kEps);
+  p.svx = fz * (c[PVX1] + c[PVX2] * dfz) * c[LVX] * L.lmuxp;
+  p.fx0 = mf(S(bx), p.cx, S(p.dx), ex, kx) + p.svx;
+  return p;
+}
+
+// Rolling resistance moment My (4.E69 / MF 6.1 [B]), with fx the longitudinal force.
+template <class S>
+S rolling_resistance(const MagicFormula& m, double fz, const LoadTerms& L, const S& fx, const S& vx, double gamma_in) {
+  using std::abs;
+  using std::tanh;
+  using detail::abs;
+  using detail::tanh;
+  const auto& c = m.c;
+  const double fz0 = L.fz0, p0 = L.p0, r0 = c[UNLOADED_RADIUS];
+  const S vr = vx / c[LONGVL];
+  const S poly = c[QSY1] + c[QSY2] * fx / fz0 + c[QSY3] * abs(vr) + c[QSY4] * vr * vr * vr * vr;
+  const S sign = tanh(10.0 * vx / c[VXLOW]);  // smooth sgn(Vx), width VXLOW / 10
+  if (m.version == MfVersion::mf61) {
+    const double pr = p0 > 0.0 && c[INFLPRES] > 0.0 ? std::pow(c[INFLPRES] / p0, c[QSY8]) : 1.0;
+    return -r0 * fz0 * c[LMY] * (poly + (c[QSY5] + c[QSY6] * fz / fz0) * gamma_in * gamma_in) *
+           std::pow(fz / fz0, c[QSY7]) * pr * sign;
+  }
+  return -r0 * fz * c[LMY] * poly * sign;
+}
+
 // Everything of one evaluation, over scalar S.
 template <class S>
 struct Eval {
@@ -263,43 +338,21 @@ Eval<S> evaluate(const MagicFormula& m, double fz, const S& kappa, const S& alph
   const bool v61 = m.version == MfVersion::mf61;
   Eval<S> r;
 
-  const double fz0 = c[FNOMIN];
-  const double fz0p = fz0 * c[LFZO];              // (4.E1)
-  const double dfz = (fz - fz0p) / fz0p;          // (4.E2a)
-  const double p0 = c[NOMPRES];
-  const double dpi = p0 > 0.0 ? (c[INFLPRES] - p0) / p0 : 0.0;  // (4.E2b)
-  const double r0 = c[UNLOADED_RADIUS];
-  const double lmux = c[LMUX] * mu_scale, lmuy = c[LMUY] * mu_scale;  // lambda*_mu (4.E7)
-  // lambda'_mu = A lambda* / (1 + (A - 1) lambda*), A = 10 (4.E8) [MF 6.1]; MF 5.2 uses
-  // lambda_mu itself.
-  const double lmuxp = v61 ? 10.0 * lmux / (1.0 + 9.0 * lmux) : lmux;
-  const double lmuyp = v61 ? 10.0 * lmuy / (1.0 + 9.0 * lmuy) : lmuy;
-  const double gs = v61 ? std::sin(gamma_in) : gamma_in;  // gamma* (4.E4)
-  const double gx = v61 ? gs : gamma_in * c[LGAX];
-  const double gy = v61 ? gs : gamma_in * c[LGAY];
-  const double gz = v61 ? gs : gamma_in * c[LGAZ];
+  const LoadTerms L = load_terms(m, fz, gamma_in, mu_scale);
+  const double fz0 = L.fz0, fz0p = L.fz0p, dfz = L.dfz, dpi = L.dpi, r0 = c[UNLOADED_RADIUS];
+  const double lmuy = L.lmuy, lmuyp = L.lmuyp, gs = L.gs, gy = L.gy, gz = L.gz;
 
   // --- pure longitudinal slip (4.E9)-(4.E18) ---
-  const double shx = (c[PHX1] + c[PHX2] * dfz) * c[LHX];
-  const S kx = kappa + shx;
-  const double cx = c[PCX1] * c[LCX];
-  const double mux = (c[PDX1] + c[PDX2] * dfz) * (1.0 + c[PPX3] * dpi + c[PPX4] * dpi * dpi) *
-                     (1.0 - c[PDX3] * gx * gx) * lmux;
-  const double dx = mux * fz;
-  const double ex0 = (c[PEX1] + c[PEX2] * dfz + c[PEX3] * dfz * dfz) * c[LEX];
-  const S ex = min1(S(ex0 * (1.0 - c[PEX4] * sgn(kx))));
-  const double kxk = fz * (c[PKX1] + c[PKX2] * dfz) * std::exp(c[PKX3] * dfz) *
-                     (1.0 + c[PPX1] * dpi + c[PPX2] * dpi * dpi) * c[LKX];
-  const double bx = kxk / (cx * dx + kEps);
-  const double svx = fz * (c[PVX1] + c[PVX2] * dfz) * c[LVX] * lmuxp;
-  const S fx0 = mf(S(bx), cx, S(dx), ex, kx) + svx;
-  r.kx = kxk;
-  r.cx = cx;
-  r.dx = dx;
-  r.ex_pos = std::min(1.0, ex0 * (1.0 - c[PEX4]));
-  r.ex_neg = std::min(1.0, ex0 * (1.0 + c[PEX4]));
-  r.shx = shx;
-  r.svx = svx;
+  const PureLongitudinal<S> px = pure_longitudinal(m, fz, L, kappa);
+  const S fx0 = px.fx0;
+  const double kxk = px.kxk;
+  r.kx = px.kxk;
+  r.cx = px.cx;
+  r.dx = px.dx;
+  r.ex_pos = std::min(1.0, px.ex0 * (1.0 - c[PEX4]));
+  r.ex_neg = std::min(1.0, px.ex0 * (1.0 + c[PEX4]));
+  r.shx = px.shx;
+  r.svx = px.svx;
 
   // --- pure lateral slip (4.E19)-(4.E30) ---
   double ky, shy, svy, muy;
@@ -415,22 +468,47 @@ Eval<S> evaluate(const MagicFormula& m, double fz, const S& kappa, const S& alph
               sin(c[QSX7] * gamma_in + c[QSX8] * atan(c[QSX9] * fy / fz0)) +
           c[QSX10] * std::atan(c[QSX11] * fz / fz0) * gamma_in);
 
-  // --- rolling resistance ---
-  const double v0 = c[LONGVL];
-  const S vr = vx / v0;
-  const S poly = c[QSY1] + c[QSY2] * fx / fz0 + c[QSY3] * abs(vr) + c[QSY4] * vr * vr * vr * vr;
-  const S sign = tanh(10.0 * vx / c[VXLOW]);  // smooth sgn(Vx), width VXLOW / 10
-  if (v61) {
-    const double pr = p0 > 0.0 && c[INFLPRES] > 0.0 ? std::pow(c[INFLPRES] / p0, c[QSY8]) : 1.0;
-    r.my = -r0 * fz0 * c[LMY] * (poly + (c[QSY5] + c[QSY6] * fz / fz0) * gamma_in * gamma_in) *
-           std::pow(fz / fz0, c[QSY7]) * pr * sign;
-  } else {
-    r.my = -r0 * fz * c[LMY] * poly * sign;
-  }
+  r.my = rolling_resistance(m, fz, L, fx, vx, gamma_in);
   return r;
 }
 
 }  // namespace
+
+// Effective rolling radius (MF-Tyre 6.1, [B]): Re = R0 - Fz0/Cz (D atan(B rho) + F rho),
+// rho = Fz / Fz0 (linear vertical stiffness); Re = R0 without a vertical stiffness.
+double effective_radius(const MagicFormula& m, double fz) {
+  const auto& c = m.c;
+  const double fz0 = c[FNOMIN];
+  const double rho = fz / fz0;
+  return c[VERTICAL_STIFFNESS] > 0.0
+             ? c[UNLOADED_RADIUS] - fz0 / c[VERTICAL_STIFFNESS] * (c[DREFF] * std::atan(c[BREFF] * rho) + c[FREFF] * rho)
+             : c[UNLOADED_RADIUS];
+}
+
+TireOutput mf_longitudinal(const MagicFormula& m, const TireInput& in, const MfOptions& opt) {
+  using D2 = detail::Dual<2>;
+  TireOutput o;
+  double fz = in.fz;
+  if (!(fz > 0.0)) return o;
+  const auto& c = m.c;
+  if (opt.clamp_to_ranges) fz = std::min(fz, c[FZMAX]);
+  const double re = effective_radius(m, fz);
+  const D2 vx = D2::seed(in.vx, 0), omega = D2::seed(in.omega, 1);
+  const D2 vd = std::abs(in.vx) > c[VXLOW] ? detail::abs(vx) : D2(c[VXLOW]);
+  D2 kappa = -(vx - re * omega) / vd;
+  if (opt.clamp_to_ranges) {
+    if (kappa.v < c[KPUMIN]) kappa = D2(c[KPUMIN]);
+    if (kappa.v > c[KPUMAX]) kappa = D2(c[KPUMAX]);
+  }
+  const LoadTerms L = load_terms(m, fz, 0.0, in.mu_scale);
+  const D2 fx = pure_longitudinal(m, fz, L, kappa).fx0;
+  o.fx = fx.v;
+  o.my = rolling_resistance(m, fz, L, fx, vx, 0.0).v;
+  o.kappa = kappa.v;
+  o.d_dvx.fx = fx.d[0];
+  o.d_domega.fx = fx.d[1];
+  return o;
+}
 
 TireOutput mf_forces(const MagicFormula& m, const TireInput& in, const MfOptions& opt) {
   TireOutput o;
@@ -440,14 +518,7 @@ TireOutput mf_forces(const MagicFormula& m, const TireInput& in, const MfOptions
   if (opt.clamp_to_ranges) fz = std::min(fz, c[FZMAX]);
   double gamma = in.gamma;
   if (opt.clamp_to_ranges) gamma = std::clamp(gamma, c[CAMMIN], c[CAMMAX]);
-  // Effective rolling radius (MF-Tyre 6.1, [B]): Re = R0 - Fz0/Cz (D atan(B rho) + F rho),
-  // rho = Fz / Fz0 (linear vertical stiffness); Re = R0 without a vertical stiffness.
-  const double fz0 = c[FNOMIN];
-  const double rho = fz / fz0;
-  const double re = c[VERTICAL_STIFFNESS] > 0.0
-                        ? c[UNLOADED_RADIUS] - fz0 / c[VERTICAL_STIFFNESS] *
-                                                   (c[DREFF] * std::atan(c[BREFF] * rho) + c[FREFF] * rho)
-                        : c[UNLOADED_RADIUS];
+  const double re = effective_radius(m, fz);
   D3 kappa, alpha, vx;
   if (in.slip_given) {
     kappa = D3::seed(in.kappa, 0);

@@ -251,6 +251,13 @@ MagicFormula load_magic_formula(const std::string& path);
 // Partials by forward automatic differentiation (exact up to rounding).
 TireOutput mf_forces(const MagicFormula& m, const TireInput& in, const MfOptions& opt = {});
 
+// Pure longitudinal slip at zero slip angle and camber (planar wheels): fx, my, kappa and
+// the partials d_dvx.fx, d_domega.fx; the rest of TireOutput zero. The same numbers as
+// mf_forces with vy = gamma = 0 and combined = false, for a fraction of its cost.
+TireOutput mf_longitudinal(const MagicFormula& m, const TireInput& in, const MfOptions& opt = {});
+// Effective rolling radius Re at load fz (MF-Tyre 6.1: R0, Cz, BREFF, DREFF, FREFF), m.
+double effective_radius(const MagicFormula& m, double fz);
+
 // Pure-slip intermediate values at one load and camber (for checks and the docs):
 // the longitudinal slip stiffness Kx = BxCxDx (4.E15), the cornering stiffness Ky =
 // ByCyDy (4.E25), the peaks Dx, Dy, shape Cx, Cy, curvatures Ex, Ey (for positive slip),
