@@ -4,6 +4,7 @@
 
 #include "services/twinctl/mcap_commands.hpp"
 #include "services/twinctl/metrics_commands.hpp"
+#include "services/twinctl/plot_command.hpp"
 #include "services/twinctl/simulate_command.hpp"
 
 int main(int argc, char** argv) {
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   twin::services::add_mcap_commands(app, exit_code);
   twin::services::add_session_commands(app, exit_code);
   twin::services::add_simulate_command(app, exit_code);
+  twin::services::add_plot_command(app, exit_code);
   twin::services::add_metrics_commands(app, exit_code);
   try {
     app.parse(argc, argv);

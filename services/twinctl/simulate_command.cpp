@@ -222,7 +222,34 @@ struct Layout {
   std::vector<std::pair<std::string, std::string>> json_names;
   std::vector<std::string> units;
   int nq = 0, nout = 0;
+  std::vector<std::size_t> keep;  // --columns: the full row's entries written (empty: all)
 };
+
+// The layout of the --columns selection (t first, always): throws InputProblem naming an
+// unknown column and the model's columns.
+Layout select_columns(const Layout& full, const std::vector<std::string>& columns) {
+  Layout l;
+  l.nq = full.nq;
+  l.nout = full.nout;
+  auto take = [&](std::size_t k) {
+    l.keep.push_back(k);
+    l.csv_names.push_back(full.csv_names[k]);
+    l.json_names.push_back(full.json_names[k]);
+    l.units.push_back(full.units[k]);
+  };
+  take(0);
+  for (const auto& c : columns) {
+    const auto it = std::find(full.csv_names.begin(), full.csv_names.end(), c);
+    if (it == full.csv_names.end()) {
+      std::string known;
+      for (std::size_t k = 1; k < full.csv_names.size(); ++k) known += (k > 1 ? ", " : "") + full.csv_names[k];
+      throw InputProblem("--columns: no column '" + c + "' (the model's columns: " + known + ")");
+    }
+    const auto k = static_cast<std::size_t>(it - full.csv_names.begin());
+    if (k != 0 && std::find(l.keep.begin(), l.keep.end(), k) == l.keep.end()) take(k);
+  }
+  return l;
+}
 
 Layout make_layout(const Model& m) {
   Layout l;
@@ -234,25 +261,28 @@ Layout make_layout(const Model& m) {
     l.units.push_back(unit);
   };
   add("t", "", "t", "s");
-  auto unit_of = [](twin::mbs::CoordinateKind k, bool rate) -> std::string {
+  // derivative: 0 the value, 1 its rate, 2 its second derivative.
+  auto unit_of = [](twin::mbs::CoordinateKind k, int derivative) -> std::string {
+    static const char* suffix[] = {"", "/s", "/s^2"};
     switch (k) {
       case twin::mbs::CoordinateKind::point:
-      case twin::mbs::CoordinateKind::distance: return rate ? "m/s" : "m";
-      case twin::mbs::CoordinateKind::angle: return rate ? "rad/s" : "rad";
-      case twin::mbs::CoordinateKind::vector: return rate ? "1/s" : "1";
+      case twin::mbs::CoordinateKind::distance: return std::string("m") + suffix[derivative];
+      case twin::mbs::CoordinateKind::angle: return std::string("rad") + suffix[derivative];
+      case twin::mbs::CoordinateKind::vector: return derivative == 0 ? "1" : std::string("1") + suffix[derivative];
     }
     return "";
   };
-  for (const auto& c : m.coords) add(c.name, "q", c.name, unit_of(c.kind, false));
-  for (const auto& c : m.coords) add("v:" + c.name, "v", c.name, unit_of(c.kind, true));
+  for (const auto& c : m.coords) add(c.name, "q", c.name, unit_of(c.kind, 0));
+  for (const auto& c : m.coords) add("v:" + c.name, "v", c.name, unit_of(c.kind, 1));
   const auto onames = twin::mbs::output_names(m);
   std::vector<std::string> ounits;
   for (const auto& o : m.outputs) {
     if (o.kind == twin::mbs::OutputInfo::Kind::point) {
-      ounits.insert(ounits.end(), static_cast<std::size_t>(m.dim), "m");
+      ounits.insert(ounits.end(), static_cast<std::size_t>(m.dim), unit_of(twin::mbs::CoordinateKind::point, o.derivative));
     } else {
-      ounits.push_back(o.coord >= 0 && o.coord < m.nq ? unit_of(m.coords[static_cast<std::size_t>(o.coord)].kind, false)
-                                                      : "");
+      ounits.push_back(o.coord >= 0 && o.coord < m.nq
+                           ? unit_of(m.coords[static_cast<std::size_t>(o.coord)].kind, o.derivative)
+                           : "");
     }
   }
   for (std::size_t k = 0; k < onames.size(); ++k) add("out:" + onames[k], "out", onames[k], k < ounits.size() ? ounits[k] : "");
@@ -611,7 +641,13 @@ int run_simulate(const SimulateOptions& o) {
                  fmt_g(t0).c_str(), fmt_g(t_end).c_str());
 
   // Output.
-  const Layout layout = make_layout(m);
+  const Layout full_layout = make_layout(m);
+  Layout layout;
+  try {
+    layout = o.columns.empty() ? full_layout : select_columns(full_layout, o.columns);
+  } catch (const std::exception& e) {
+    return fail2(e.what());
+  }
   std::unique_ptr<Sink> sink;
   try {
     if (ext == ".csv") {
@@ -633,7 +669,12 @@ int run_simulate(const SimulateOptions& o) {
     return fail2(e.what());
   }
 
-  std::vector<double> row(layout.csv_names.size(), 0.0);
+  std::vector<double> row(full_layout.csv_names.size(), 0.0), selected(layout.keep.size(), 0.0);
+  auto write_row = [&] {
+    if (layout.keep.empty()) return sink->write(row);
+    for (std::size_t k = 0; k < layout.keep.size(); ++k) selected[k] = row[layout.keep[k]];
+    sink->write(selected);
+  };
   double e0 = 0.0, max_cv = 0.0, max_vv = 0.0, max_drift = 0.0;
   auto fill_row = [&](int iterations) {
     std::size_t k = 0;
@@ -727,7 +768,7 @@ int run_simulate(const SimulateOptions& o) {
       e0 = e;
       max_cv = cv.position;
       max_vv = cv.velocity;
-      sink->write(row);
+      write_row();
     }
     auto last_progress = clock::now();
     auto last_flush = last_progress;
@@ -779,7 +820,7 @@ int run_simulate(const SimulateOptions& o) {
       twin::mbs::ConstraintViolation cv;
       if (write) {
         std::tie(e, cv) = fill_row(interval_iterations);
-        sink->write(row);
+        write_row();
       } else {
         e = twin::mbs::kinetic_energy(m, d) + twin::mbs::potential_energy(m, d);
         cv = twin::mbs::constraint_violation(m, d);
@@ -850,6 +891,10 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
                   "--set drivers.s.enabled=false --set 'road={type: flat}' (dotted key path of a mapping entry; VALUE is YAML; "
                   "repeatable)")
       ->type_name("PATH=VALUE");
+  sim->add_option("--columns", opts->columns,
+                  "write only t and these columns (names as in the header below, e.g. out:handlebar_acc.y,v:R.x; "
+                  "comma separated or repeated)")
+      ->delimiter(',');
   sim->add_option("--every", opts->every, "write every Nth step (the initial state and the last step always)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

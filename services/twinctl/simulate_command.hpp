@@ -18,6 +18,7 @@ struct SimulateOptions {
   std::string inputs;       // CSV of the model inputs ("" : none)
   std::string summary_json;  // also write the summary as JSON here ("" : no)
   std::vector<std::string> overrides;  // --set PATH=VALUE, applied to the model file
+  std::vector<std::string> columns;    // --columns: write t and these only (empty: all)
   double duration = 0.0;    // s
   // Unset: the model file's solver settings (or the integrator's defaults).
   std::optional<double> dt, alpha, tolerance, penalty_xi, penalty_omega;

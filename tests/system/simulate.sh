@@ -154,4 +154,21 @@ expect_eq "failed run: CSV last t" "$(last "$out/fail.csv" t)" 0.5
 expect_eq "failed run: MCAP closed" "$(json "$out/fail.mcap.json" .complete)" true
 expect_eq "failed run: MCAP messages" "$(json "$out/fail.mcap.json" '.topics["twin/simulation"].messages')" 501
 
+# 6. The scooter (a wheel model on the step track): --set variants, --columns, units,
+# and twinctl plot over the result.
+scooter="$(cd "$models/../.." && pwd)/twin/models/scooter.yaml"
+run_expect 0 "$out/scooter.log" "$twinctl" simulate "$scooter" --duration 0.05 --every 64 \
+  --set drivers.s.enabled=false --set forces.fork_spring.stiffness=120e3 \
+  --columns out:handlebar_acc.y,out:fork_travel --out "$out/scooter.csv"
+expect_eq "scooter: selected columns" "$(head -1 "$out/scooter.csv")" "t,out:handlebar_acc.y,out:fork_travel"
+run_expect 0 "$out/scooter_mcap.log" "$twinctl" simulate "$scooter" --duration 0.01 --every 64 \
+  --columns out:handlebar_acc.y --out "$out/scooter.mcap"
+run_expect 2 "$out/scooter_col.log" "$twinctl" simulate "$scooter" --duration 0.01 --columns out:nothing --out "$out/x.csv"
+grep -q "no column 'out:nothing' (the model's columns: " "$out/scooter_col.log" || fail "unknown column not named"
+run_expect 2 "$out/scooter_set.log" "$twinctl" simulate "$scooter" --duration 0.01 --set forces.front_tyre.radius=oops --out "$out/x.csv"
+grep -q "'radius' of force 'front_tyre'" "$out/scooter_set.log" || fail "bad override not named"
+run_expect 0 "$out/plot.log" "$twinctl" plot "$out/scooter.csv" --y out:handlebar_acc.y --y out:fork_travel --out "$out/scooter.png"
+[ -s "$out/scooter.png" ] || fail "no plot"
+run_expect 2 "$out/plot_bad.log" "$twinctl" plot "$out/scooter.csv" --y out:nothing --out "$out/bad.png"
+
 echo "simulate: all checks passed"

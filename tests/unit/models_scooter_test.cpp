@@ -129,6 +129,19 @@ TEST(WheelContact, RingMeetsAStepEdgeAheadOfItsCentre) {
   EXPECT_NEAR(on.nz, 1.0, 1e-12);
 }
 
+// The point follower feels the step only when the centre is over it, and straight up.
+TEST(WheelContact, PointFollowerTakesTheHeightUnderTheCentre) {
+  const double R = 0.1, h = 0.002, xs = 1.0;
+  const road::ProfileSurface step({0.0, xs - 1e-4, xs, 2.0}, {0.0, 0.0, h, h});
+  const double onset = xs - std::sqrt(2 * R * h - h * h);
+  EXPECT_FALSE(ring_contact(step, 0.0, onset + 1e-4, R, R, "w", Contact::point).touching);
+  const auto on = ring_contact(step, 0.0, xs + 1e-3, R, R, "w", Contact::point);
+  ASSERT_TRUE(on.touching);
+  EXPECT_NEAR(on.distance, R - h, 1e-12);
+  EXPECT_EQ(on.nx, 0.0);
+  EXPECT_EQ(on.nz, 1.0);
+}
+
 TEST(WheelContact, NoRoadUnderTheWheelNamesItAndWhere) {
   try {
     scooter({"road={type: profile, x: [0.5, 12], z: [0, 0]}"});

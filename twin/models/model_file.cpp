@@ -1411,7 +1411,7 @@ void Compiler::tires(const YAML::Node& s) {
 void Compiler::wheel(const Entry& e, const std::string& what) {
   if (dim_ != 2) fail_line(e.line, what + ": wheels of spatial models are not supported yet (planar models only)");
   const Fields f = fields(e.value, what, {"type", "centre", "rim", "radius", "stiffness", "damping", "tire",
-                                          "rolling_resistance", "road_y"});
+                                          "rolling_resistance", "road_y", "contact"});
   const PointId c = point(need(f, "centre", "the wheel centre, a point of the wheel body"), "'centre' of " + what);
   const PointId r = point(need(f, "rim", "a point of the wheel body off its centre (gives the spin)"), "'rim' of " + what);
   twin::models::PlanarWheelSpec sp;
@@ -1420,6 +1420,11 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
   sp.damping = opt_number(f, "damping", 0.0, 0.0);
   sp.rolling_resistance = opt_number(f, "rolling_resistance", 0.0, 0.0);
   sp.road_y = opt_number(f, "road_y", 0.0);
+  if (f.has("contact")) {
+    const std::string c = scalar(f.get("contact"), "'contact' of " + what, "ring or point");
+    if (c != "ring" && c != "point") fail(f.get("contact"), what + ": 'contact' must be ring or point, got '" + c + "'");
+    sp.contact = c == "ring" ? twin::models::Contact::ring : twin::models::Contact::point;
+  }
   sp.road = road_;
   if (f.has("tire")) {
     const std::string t = scalar(f.get("tire"), "'tire' of " + what, "a tire declared under 'tires'");
@@ -1436,7 +1441,7 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
   const Vec3 pc = b_->point(c).position;
   const auto contact = [&] {
     try {
-      return twin::models::ring_contact(*road_, sp.road_y, pc.x(), pc.y(), sp.radius, e.name);
+      return twin::models::ring_contact(*road_, sp.road_y, pc.x(), pc.y(), sp.radius, e.name, sp.contact);
     } catch (const std::exception& ex) {
       rethrow(e.line, what + ": at the initial position: " + ex.what());
     }

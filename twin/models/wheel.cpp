@@ -68,7 +68,7 @@ class PlanarWheel final : public mbs::Force {
     const int* d = dofs_.data();
     const double cx = x.q[d[0]], cz = x.q[d[1]], ux = x.q[d[2]] - cx, uz = x.q[d[3]] - cz;
     const double vcx = x.qd[d[0]], vcz = x.qd[d[1]], dux = x.qd[d[2]] - vcx, duz = x.qd[d[3]] - vcz;
-    const RingContact c = ring_contact(*s_.road, s_.road_y, cx, cz, s_.radius, label_);
+    const RingContact c = ring_contact(*s_.road, s_.road_y, cx, cz, s_.radius, label_, s_.contact);
     if (!c.touching) return;
     const double delta = s_.radius - c.distance;
     const double delta_rate = -(c.nx * vcx + c.nz * vcz);
@@ -122,8 +122,20 @@ class PlanarWheel final : public mbs::Force {
 }  // namespace
 
 RingContact ring_contact(const road::Surface& road, double road_y, double xc, double zc, double radius,
-                         const std::string& label) {
+                         const std::string& label, Contact mode) {
   RingContact c;
+  if (mode == Contact::point) {
+    const auto p = road.query(xc, road_y);
+    if (!p) no_road(label, xc, road_y);
+    const double dist = zc - p->z;
+    if (!(dist < radius)) return c;
+    c.touching = true;
+    c.distance = dist;
+    c.px = xc;
+    c.pz = p->z;
+    c.mu = p->mu;
+    return c;
+  }
   if (const auto* profile = dynamic_cast<const road::ProfileSurface*>(&road)) {
     const auto& X = profile->x();
     const auto& Z = profile->z();

@@ -16,6 +16,9 @@
 // the ring meets a step's edge before its centre is over it (geometric enveloping of a
 // rigid ring; the tire's own enveloping is not modelled). On other surfaces p is the
 // foot of C on the tangent plane under C (a single contact point following the road).
+// Contact::point instead takes the road height straight under C with a vertical normal on
+// every surface (the classic point follower: no enveloping, a step is felt only when
+// the centre is over it), for comparison.
 //
 // Tangential force: in the road tangent t = (n_y, -n_x) (forward), from the tire law at
 // load Fn, travel speed vx = t . dC/dt and rolling spin -omega: Magic Formula (pure
@@ -44,12 +47,15 @@ struct TireLaw {
   bool empty() const { return !magic_formula && !tmeasy; }
 };
 
+enum class Contact { ring, point };
+
 struct PlanarWheelSpec {
   double radius = 0.0;              // m, unloaded radius of the contact ring (> 0)
   double stiffness = 0.0;           // N/m, radial (> 0)
   double damping = 0.0;             // N s/m, radial (>= 0)
   double rolling_resistance = 0.0;  // -, f_r when the tire law gives no My (My = f_r Fn R)
   double road_y = 0.0;              // m, the road's lateral coordinate of the wheel's track
+  Contact contact = Contact::ring;
   std::shared_ptr<const road::Surface> road;  // required
   TireLaw tire;                                // empty: no tangential force
 };
@@ -71,6 +77,6 @@ struct RingContact {
 };
 // Throws std::runtime_error (naming `label`) when the road has no answer under the wheel.
 RingContact ring_contact(const road::Surface& road, double road_y, double xc, double zc, double radius,
-                         const std::string& label);
+                         const std::string& label, Contact mode = Contact::ring);
 
 }  // namespace twin::models
