@@ -97,7 +97,9 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
   for (const auto& c : m_.constraints) constraint_blocks_.push_back(make_block(c->dofs()));
   jac_row_.clear();
   jac_dof_.clear();
-  jac_pairs_.clear();
+  jac_leads_.clear();
+  jac_pair_c_.clear();
+  jac_pair_slot_.clear();
   for (size_t i = 0; i < cslots_.size(); ++i) {
     const ConstraintSlot& cs = cslots_[i];
     const int* slots = constraint_blocks_[i].slot.data();
@@ -106,7 +108,12 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
       for (int a = 0; a < cs.cols; ++a) {
         jac_row_.push_back(cs.row + r);
         jac_dof_.push_back(cs.dofs[a]);
-        for (int c = a; c < cs.cols; ++c) jac_pairs_.push_back({first + a, first + c, slots[a * cs.cols + c], cs.row + r});
+        const int begin = static_cast<int>(jac_pair_c_.size());
+        for (int c = a; c < cs.cols; ++c) {
+          jac_pair_c_.push_back(first + c);
+          jac_pair_slot_.push_back(slots[a * cs.cols + c]);
+        }
+        jac_leads_.push_back({first + a, cs.row + r, begin, static_cast<int>(jac_pair_c_.size())});
       }
     }
   }
@@ -273,10 +280,11 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
   if (cj != 0.0) {
     // J^T W J is symmetric: its upper triangle, one pair of entries of a row at a time.
     const double* J = jac_.data();
-    if (row_weight) {
-      for (const JacPair& p : jac_pairs_) values[p.slot] += cj * row_weight[p.row] * J[p.a] * J[p.c];
-    } else {
-      for (const JacPair& p : jac_pairs_) values[p.slot] += cj * J[p.a] * J[p.c];
+    const int* pc = jac_pair_c_.data();
+    const int* ps = jac_pair_slot_.data();
+    for (const JacLead& l : jac_leads_) {
+      const double wa = cj * (row_weight ? row_weight[l.row] : 1.0) * J[l.a];
+      for (int k = l.begin; k < l.end; ++k) values[ps[k]] += wa * J[pc[k]];
     }
   }
   for (size_t i = 0; i < m_.forces.size(); ++i) {
