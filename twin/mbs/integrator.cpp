@@ -30,6 +30,7 @@ IntegratorOptions options_from(const SolverSettings& s) {
   o.max_iterations = s.max_iterations;
   o.penalty_xi = s.penalty_xi;
   o.penalty_omega = s.penalty_omega;
+  o.full_newton = s.full_newton;
   return o;
 }
 

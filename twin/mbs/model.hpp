@@ -84,6 +84,7 @@ struct SolverSettings {
   double tolerance = 1e-10;           // Newton, on the coordinate update (inf-norm)
   int max_iterations = 25;
   double penalty_xi = 1.0, penalty_omega = 10.0;  // penalty: damping ratio, frequency (rad/s)
+  bool full_newton = false;  // refactorize at every Newton iteration (tire contact: fewer iterations)
 };
 
 struct Model {

@@ -26,6 +26,7 @@
 
 #include "twin/mbs/forces.hpp"
 #include "twin/mbs/model_builder.hpp"
+#include "twin/models/drivetrain.hpp"
 #include "twin/models/wheel.hpp"
 #include "twin/road/crg.hpp"
 #include "twin/road/flat.hpp"
@@ -1193,7 +1194,8 @@ std::array<int, 3> Compiler::load_inputs(const YAML::Node& n, const std::string&
 
 void Compiler::forces(const YAML::Node& s) {
   static const Keys types = {"spring_damper", "coordinate_spring_damper", "bushing", "friction",
-                             "hard_stop",     "point_load",               "body_torque", "wheel"};
+                             "hard_stop",     "point_load",               "body_torque", "wheel",
+                             "speed_control"};
   for (const Entry& entry : entries(s, "forces")) {
     Context ctx(*this, entry.line);
     const std::string what = "force '" + entry.name + "'";
@@ -1203,6 +1205,17 @@ void Compiler::forces(const YAML::Node& s) {
     if (!on) continue;
     if (type == "wheel") {
       wheel(e, what);
+      continue;
+    }
+    if (type == "speed_control") {
+      const Fields f = fields(e.value, what, {"type", "coordinates", "rate", "gain"});
+      std::vector<CoordId> cs;
+      for (const YAML::Node& item : list(need(f, "coordinates", "the wheel spin angles it drives"), "'coordinates' of " + what, 1))
+        cs.push_back(coord(item, "'coordinates' of " + what));
+      const TimeFunction rate = time_function(need(f, "rate", "the commanded spin rate, rad/s (a number, a time function or {type: input, input: NAME})"),
+                                              "'rate' of " + what);
+      const double gain = number_min(need(f, "gain", "N m s/rad"), "'gain' of " + what, 0.0, true);
+      guard(e.line, [&] { twin::models::add_speed_control(*b_, e.name, cs, rate, gain); });
       continue;
     }
     const std::string& L = e.name;
@@ -1409,11 +1422,21 @@ void Compiler::tires(const YAML::Node& s) {
 }
 
 void Compiler::wheel(const Entry& e, const std::string& what) {
-  if (dim_ != 2) fail_line(e.line, what + ": wheels of spatial models are not supported yet (planar models only)");
-  const Fields f = fields(e.value, what, {"type", "centre", "rim", "radius", "stiffness", "damping", "tire",
-                                          "rolling_resistance", "road_y", "contact"});
+  const bool planar = dim_ == 2;
+  const Fields f = planar ? fields(e.value, what, {"type", "centre", "rim", "radius", "stiffness", "damping", "tire",
+                                                   "rolling_resistance", "road_y", "contact"})
+                          : fields(e.value, what, {"type", "centre", "axle", "rim", "radius", "stiffness", "damping",
+                                                   "tire", "rolling_resistance"});
   const PointId c = point(need(f, "centre", "the wheel centre, a point of the wheel body"), "'centre' of " + what);
-  const PointId r = point(need(f, "rim", "a point of the wheel body off its centre (gives the spin)"), "'rim' of " + what);
+  std::optional<PointId> r;
+  std::optional<VectorId> axle, rim;
+  if (planar) {
+    r = point(need(f, "rim", "a point of the wheel body off its centre (gives the spin)"), "'rim' of " + what);
+  } else {
+    axle = vector(need(f, "axle", "the wheel body's unit vector along its axle, pointing left"), "'axle' of " + what);
+    rim = vector(need(f, "rim", "a unit vector of the wheel body perpendicular to the axle (gives the spin)"),
+                 "'rim' of " + what);
+  }
   twin::models::PlanarWheelSpec sp;
   sp.radius = number_min(need(f, "radius", "m, unloaded"), "'radius' of " + what, 0.0, true);
   sp.stiffness = number_min(need(f, "stiffness", "N/m, radial"), "'stiffness' of " + what, 0.0, true);
@@ -1436,6 +1459,10 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
     }
     sp.tire = it->second;
   }
+  if (!planar) {
+    guard(e.line, [&] { twin::models::add_spatial_wheel(*b_, e.name, c, *axle, *rim, sp); });
+    return;
+  }
   // The ring must not start buried in the road: a wheel whose centre is below the surface
   // would be pushed the wrong way.
   const Vec3 pc = b_->point(c).position;
@@ -1448,7 +1475,7 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
   }();
   if (contact.touching && contact.distance < 0.5 * sp.radius)
     fail_line(e.line, what + ": the wheel centre starts " + fmt(contact.distance) + " m from the road, less than half its radius " + fmt(sp.radius) + " m: check its position");
-  guard(e.line, [&] { twin::models::add_planar_wheel(*b_, e.name, c, r, sp); });
+  guard(e.line, [&] { twin::models::add_planar_wheel(*b_, e.name, c, *r, sp); });
 }
 
 // ---- outputs, initial conditions, solver ---------------------------------------------------
@@ -1582,7 +1609,7 @@ void Compiler::initial(const YAML::Node& s) {
 void Compiler::solver(const YAML::Node& s) {
   if (!s.IsDefined() || s.IsNull()) return;
   const Fields f = fields(s, "'solver'", {"formulation", "dt", "alpha", "tolerance", "max_iterations", "penalty_xi",
-                                          "penalty_omega", "independent"});
+                                          "penalty_omega", "independent", "full_newton"});
   auto& st = b_->solver();
   if (f.has("formulation")) {
     const YAML::Node n = f.get("formulation");
@@ -1600,6 +1627,11 @@ void Compiler::solver(const YAML::Node& s) {
   }
   st.penalty_xi = opt_number(f, "penalty_xi", st.penalty_xi, 0.0);
   st.penalty_omega = opt_number(f, "penalty_omega", st.penalty_omega, 0.0, true);
+  if (f.has("full_newton")) {
+    const std::string v = scalar(f.get("full_newton"), "'full_newton' of 'solver'", "true or false");
+    if (v != "true" && v != "false") fail(f.get("full_newton"), "'full_newton' of 'solver' must be true or false, got '" + v + "'");
+    st.full_newton = v == "true";
+  }
   if (f.has("independent")) {
     std::vector<CoordId> z;
     std::set<int> seen;

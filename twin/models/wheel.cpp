@@ -119,6 +119,98 @@ class PlanarWheel final : public mbs::Force {
   PlanarWheelSpec s_;
 };
 
+using V3 = Eigen::Vector3d;
+
+class SpatialWheel final : public mbs::Force {
+ public:
+  SpatialWheel(PlanarWheelSpec s) : s_(std::move(s)) {}
+
+  void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override {
+    const int* d = dofs_.data();
+    auto vec = [&](const double* v, int k) { return V3(v[d[k]], v[d[k + 1]], v[d[k + 2]]); };
+    const V3 c = vec(x.q, 0), a = vec(x.q, 3), e = vec(x.q, 6);
+    const V3 vc = vec(x.qd, 0), de = vec(x.qd, 6);
+    const auto road = s_.road->query(c.x(), c.y());
+    if (!road) no_road(label_, c.x(), c.y());
+    const V3 n = road->normal;
+    V3 xc = a.cross(n);
+    const double xn = xc.norm();
+    if (xn < 1e-6)
+      throw std::runtime_error("wheel '" + label_ + "': the axle is normal to the road at t = " + num(x.t) + " s");
+    xc /= xn;
+    const V3 yc = n.cross(xc), zw = xc.cross(a);
+    const double h = (c.z() - road->z) * n.z();  // C above the tangent plane through (xc, yc, z)
+    const double zn = zw.dot(n);
+    if (!(zn > 0.1)) return;  // wheel lying on its side: no rolling contact
+    const double dist = h / zn;
+    const double delta = s_.radius - dist;
+    if (!(delta > 0.0)) return;
+    const double fn = s_.stiffness * delta - s_.damping * vc.dot(n);
+    if (fn <= 0.0) return;
+    const double omega = e.cross(de).dot(a);
+    tire::TireInput in;
+    in.fz = fn;
+    in.vx = xc.dot(vc);
+    in.vy = yc.dot(vc);
+    in.omega = omega;
+    in.mu_scale = road->mu;
+    tire::TireOutput o;
+    if (s_.tire.magic_formula) o = tire::mf_forces(*s_.tire.magic_formula, in);
+    else if (s_.tire.tmeasy) o = tire::tmeasy_steady(*s_.tire.tmeasy, in);
+    else o.my = -s_.rolling_resistance * fn * s_.radius * std::tanh(omega / 0.01);
+    if (!s_.tire.empty() && o.my == 0.0) o.my = -s_.rolling_resistance * fn * s_.radius * std::tanh(omega / 0.01);
+    const V3 F = o.fx * xc + o.fy * yc + fn * n;
+    const V3 M = (-dist * zw).cross(F) + o.mz * n + o.my * yc;
+    if (!F.allFinite() || !M.allFinite())
+      throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
+                               " s (Fn " + num(fn) + " N, Fx " + num(o.fx) + " N, Fy " + num(o.fy) + " N)");
+    const V3 qa = M.cross(a), qe = M.dot(a) * a.cross(e);
+    for (int k = 0; k < 3; ++k) {
+      Q[k] += F[k];
+      Q[3 + k] += qa[k];
+      Q[6 + k] += qe[k];
+    }
+    // Tangents (symmetric): radial spring and damper along n at C; the lateral slip
+    // damping along y at C; the longitudinal slip damping along w = (x on C, -dist a x e
+    // on the rim vector), the direction its force and its slip velocity both move along.
+    const auto add = [](double* M9, const double* w, int n9, double k) {
+      for (int i = 0; i < n9; ++i)
+        for (int j = 0; j < n9; ++j) M9[i * 9 + j] += k * w[i] * w[j];
+    };
+    const double nn[3] = {n.x(), n.y(), n.z()};
+    if (K) add(K, nn, 3, s_.stiffness);
+    if (C) {
+      add(C, nn, 3, s_.damping);
+      const double ky = -o.d_dvy.fy;
+      if (ky > 0.0) {
+        const double yy[3] = {yc.x(), yc.y(), yc.z()};
+        add(C, yy, 3, ky);
+      }
+      const double kx = -o.d_dvx.fx;
+      if (kx > 0.0) {
+        const V3 ae = a.cross(e);
+        const double w[9] = {xc.x(), xc.y(), xc.z(), 0, 0, 0, -dist * ae.x(), -dist * ae.y(), -dist * ae.z()};
+        add(C, w, 9, kx);
+      }
+    }
+  }
+
+ private:
+  PlanarWheelSpec s_;
+};
+
+void check_spec(const std::string& what, const PlanarWheelSpec& s) {
+  if (!(s.radius > 0.0) || !std::isfinite(s.radius)) throw ModelError(what + ": radius must be positive, got " + num(s.radius));
+  if (!(s.stiffness > 0.0) || !std::isfinite(s.stiffness))
+    throw ModelError(what + ": stiffness must be positive (N/m), got " + num(s.stiffness));
+  if (!(s.damping >= 0.0) || !std::isfinite(s.damping))
+    throw ModelError(what + ": damping must be >= 0 (N s/m), got " + num(s.damping));
+  if (!(s.rolling_resistance >= 0.0) || !std::isfinite(s.rolling_resistance))
+    throw ModelError(what + ": rolling_resistance must be >= 0, got " + num(s.rolling_resistance));
+  if (!s.road) throw ModelError(what + ": no road");
+  if (s.tire.magic_formula && s.tire.tmeasy) throw ModelError(what + ": give one tire law, not two");
+}
+
 }  // namespace
 
 RingContact ring_contact(const road::Surface& road, double road_y, double xc, double zc, double radius,
@@ -181,15 +273,7 @@ void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::Point
                       const PlanarWheelSpec& s) {
   const std::string what = "wheel '" + label + "'";
   if (b.dim() != 2) throw ModelError(what + ": a planar wheel needs a planar model (dimension: 2)");
-  if (!(s.radius > 0.0) || !std::isfinite(s.radius)) throw ModelError(what + ": radius must be positive, got " + num(s.radius));
-  if (!(s.stiffness > 0.0) || !std::isfinite(s.stiffness))
-    throw ModelError(what + ": stiffness must be positive (N/m), got " + num(s.stiffness));
-  if (!(s.damping >= 0.0) || !std::isfinite(s.damping))
-    throw ModelError(what + ": damping must be >= 0 (N s/m), got " + num(s.damping));
-  if (!(s.rolling_resistance >= 0.0) || !std::isfinite(s.rolling_resistance))
-    throw ModelError(what + ": rolling_resistance must be >= 0, got " + num(s.rolling_resistance));
-  if (!s.road) throw ModelError(what + ": no road");
-  if (s.tire.magic_formula && s.tire.tmeasy) throw ModelError(what + ": give one tire law, not two");
+  check_spec(what, s);
   const mbs::PointInfo& pc = b.point(centre);
   const mbs::PointInfo& pr = b.point(rim);
   if (pc.fixed || pr.fixed) throw ModelError(what + ": the centre and the rim point must be moving points of the wheel body");
@@ -198,6 +282,28 @@ void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::Point
   auto w = std::make_unique<PlanarWheel>(s);
   w->set_dofs({b.point_coord(centre, 0).index, b.point_coord(centre, 1).index, b.point_coord(rim, 0).index,
                b.point_coord(rim, 1).index});
+  w->set_label(label);
+  b.add_force(std::move(w));
+}
+
+void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
+                       mbs::VectorId rim, const PlanarWheelSpec& s) {
+  const std::string what = "wheel '" + label + "'";
+  if (b.dim() != 3) throw ModelError(what + ": a spatial wheel needs a spatial model (dimension: 3)");
+  check_spec(what, s);
+  const mbs::PointInfo& pc = b.point(centre);
+  const mbs::VectorInfo& va = b.vector(axle);
+  const mbs::VectorInfo& ve = b.vector(rim);
+  if (pc.fixed || va.fixed || ve.fixed)
+    throw ModelError(what + ": the centre, axle and rim vector must be moving entities of the wheel body");
+  if (std::abs(va.direction.dot(ve.direction)) > 1e-6)
+    throw ModelError(what + ": the rim vector must be perpendicular to the axle");
+  std::vector<int> dofs;
+  for (int k = 0; k < 3; ++k) dofs.push_back(b.point_coord(centre, k).index);
+  for (int k = 0; k < 3; ++k) dofs.push_back(b.vector_coord(axle, k).index);
+  for (int k = 0; k < 3; ++k) dofs.push_back(b.vector_coord(rim, k).index);
+  auto w = std::make_unique<SpatialWheel>(s);
+  w->set_dofs(std::move(dofs));
   w->set_label(label);
   b.add_force(std::move(w));
 }

@@ -26,6 +26,19 @@
 // only. The rolling-resistance moment My of the law (or f_r Fn R when the law has none)
 // opposes the spin.
 //
+// Spatial wheel (models of `dimension: 3`, world x forward, y left, z up). The wheel is a
+// spatial body with its centre C and two of its unit vectors: the axle a (pointing to the
+// left of the direction of travel) and a rim direction e perpendicular to it. Spin about
+// the axle: omega = (e x de/dt) . a (positive rolling forward). Contact: the road's
+// tangent plane under C (a single contact point following the road); the contact frame
+// x = a x n / |a x n| (forward), y = n x x, and the wheel-plane radial z_w = x x a; the
+// contact point P = C - d z_w where the plane is met, penetration R - d. Normal force as
+// the planar wheel's, along n; tangential forces and moments from the tire law at load
+// Fn, vx = x . dC/dt, vy = y . dC/dt, spin omega, camber 0 (not modelled yet): the force
+// acts at P, the aligning moment about n, the rolling resistance about y. Generalized
+// forces: F on C, and the moment M about C through the body's rotation,
+// Q_a = M x a, Q_e = (M . a)(a x e).
+//
 // Errors: the spec is checked when the element is added (ModelError naming the label);
 // during a run a wheel over no road (the surface answers "no road" under it) throws
 // std::runtime_error naming the wheel, the position and the time, and so does a force
@@ -59,6 +72,11 @@ struct PlanarWheelSpec {
   std::shared_ptr<const road::Surface> road;  // required
   TireLaw tire;                                // empty: no tangential force
 };
+
+// Adds a spatial wheel: centre point, axle and rim unit vectors of the wheel body (moving;
+// a perpendicular to e). road_y and contact are not used (tangent-plane contact).
+void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
+                       mbs::VectorId rim, const PlanarWheelSpec& spec);
 
 // Adds the wheel at `centre` with the wheel-fixed point `rim` (both points of the wheel
 // body; |rim - centre| fixed by it). Throws ModelError on a bad spec or a planar model

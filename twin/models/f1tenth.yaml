@@ -1,0 +1,126 @@
+# The 1/10-scale car of the bundled real sessions (tests/data/f1tenth), spatial, for the
+# twin of those sessions. World axes x forward, y left, z up; the car starts at the origin
+# heading +x.
+#
+# Facts (DESIGN.md): mass 3.3325 kg, yaw inertia 0.0687 kg m^2, wheelbase 0.32 m with 35 %
+# of the weight on the front axle (cog 0.208 m behind the front axle, 0.112 m ahead of the
+# rear one), cog height 0.075 m, tire circumference 0.319 m (radius 0.0508 m), gear ratio
+# 11.85, cornering stiffness about 150 N/rad per axle (twin/models/tires/f1tenth_tmeasy.yaml).
+#
+# ASSUMED (plausible for the car, not measured):
+#   - track 0.24 m front and rear; each wheel 0.04 kg (spin inertia m r^2 / 2); the chassis
+#     carries the rest of the mass, its inertia chosen so that the whole car has the yaw
+#     inertia above (roll 0.02, pitch 0.05 kg m^2 about its cog: guesses);
+#   - no suspension: the chassis rides on the tires' radial springs (10 kN/m, 20 N s/m);
+#   - parallel steering (both front wheels at the steer angle; Ackermann would differ by
+#     1.6 % of the angle at this track and wheelbase in a 1 m radius turn);
+#   - the rear wheels are driven through an open differential by a speed controller (the
+#     ESC holding the commanded speed): `forces: drive`, equal torques on both rear wheels
+#     from the error of their mean spin rate, gain 0.05 N m s/rad (time constant of the
+#     car's speed ~ m r^2 / gain = 0.17 s); the front wheels roll freely. The default
+#     command is 2 m/s (2 / 0.0508 = 39.37 rad/s) with the wheels straight; studies change
+#     them with `twinctl simulate --set`.
+# Inputs of the real car (speed and steering commands) drive these through the by-wire
+# mapping of the twin service (a later issue); here they are time functions.
+format: twin-model/1
+name: f1tenth
+description: 1/10-scale car, rigid chassis on four TMeasy tires, steered front wheels, driven rear wheels
+dimension: 3
+gravity: [0, 0, -9.81]
+
+points:
+  O: [0, 0, 0.075]                 # cog
+  FL: [0.208, 0.12, 0.0508]        # wheel centres
+  FR: [0.208, -0.12, 0.0508]
+  RL: [-0.112, 0.12, 0.0508]
+  RR: [-0.112, -0.12, 0.0508]
+
+vectors:
+  ux: [1, 0, 0]                    # chassis: forward, left, up
+  uy: [0, 1, 0]                    #   (uy is also the rear axle)
+  uz: [0, 0, 1]
+  e_rl: [1, 0, 0]                  # rear wheels: two rim directions each
+  f_rl: [0, 0, 1]
+  e_rr: [1, 0, 0]
+  f_rr: [0, 0, 1]
+  a_fl: [0, 1, 0]                  # front wheels: axle (pointing left) and two rim directions
+  e_fl: [1, 0, 0]
+  f_fl: [0, 0, 1]
+  a_fr: [0, 1, 0]
+  e_fr: [1, 0, 0]
+  f_fr: [0, 0, 1]
+
+bodies:
+  # Whole car: yaw inertia 0.0687 = chassis + 4 x 0.04 x (distance to the cog axis)^2 + 4 x
+  # the wheels' own 0.04 x 0.0508^2 / 4.
+  chassis:
+    type: spatial_body
+    points: [O, FL, FR, RL, RR]
+    vectors: [ux, uy, uz]
+    mass: 3.3325 - 4*0.04
+    # The chassis cog such that the whole car's is at O (the wheels sit 0.096 m ahead of
+    # it on average and 0.0242 m lower).
+    cog: [-4*0.04*(0.208 - 0.112)/2/(3.3325 - 4*0.04), 0, (0.075*3.3325 - 4*0.04*0.0508)/(3.3325 - 4*0.04)]
+    inertia: [0.02, 0.05, 0.0687 - 0.04*2*(0.208^2 + 0.12^2) - 0.04*2*(0.112^2 + 0.12^2) - 4*0.04*0.0508^2/4]
+  wheel_rl: {type: spatial_body, points: [RL], vectors: [uy, e_rl, f_rl], mass: 0.04, cog: [-0.112, 0.12, 0.0508],
+             inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
+  wheel_rr: {type: spatial_body, points: [RR], vectors: [uy, e_rr, f_rr], mass: 0.04, cog: [-0.112, -0.12, 0.0508],
+             inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
+  wheel_fl: {type: spatial_body, points: [FL], vectors: [a_fl, e_fl, f_fl], mass: 0.04, cog: [0.208, 0.12, 0.0508],
+             inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
+  wheel_fr: {type: spatial_body, points: [FR], vectors: [a_fr, e_fr, f_fr], mass: 0.04, cog: [0.208, -0.12, 0.0508],
+             inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
+
+joints:
+  # The front wheels turn about the chassis's up axis through their centres (kingpin
+  # through the wheel centre, no caster, no scrub): axle perpendicular to it.
+  kingpin_fl: {type: perpendicular, directions: [a_fl, uz]}
+  kingpin_fr: {type: perpendicular, directions: [a_fr, uz]}
+
+coordinates:
+  delta_fl: {type: angle, from: uy, to: a_fl, axis: uz, initial: 0}   # steer angles, rad (left +)
+  delta_fr: {type: angle, from: uy, to: a_fr, axis: uz, initial: 0}
+  theta_rl: {type: angle, from: ux, to: e_rl, axis: uy, initial: 0}   # rear wheel spin angles
+  theta_rr: {type: angle, from: ux, to: e_rr, axis: uy, initial: 0}
+
+drivers:
+  delta_fl: {type: constant, value: 0}
+  delta_fr: {type: constant, value: 0}
+
+tires:
+  tire: {type: tmeasy, file: tires/f1tenth_tmeasy.yaml}
+
+forces:
+  drive: {type: speed_control, coordinates: [theta_rl, theta_rr], rate: 2/0.0508, gain: 0.05}
+  tire_fl: {type: wheel, centre: FL, axle: a_fl, rim: e_fl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_fr: {type: wheel, centre: FR, axle: a_fr, rim: e_fr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_rl: {type: wheel, centre: RL, axle: uy, rim: e_rl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_rr: {type: wheel, centre: RR, axle: uy, rim: e_rr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+
+outputs:
+  cog: O
+  velocity: {point: O, quantity: velocity}
+  acceleration: {point: O, quantity: acceleration}
+  heading_x: ux.x                  # heading direction (yaw = atan2(heading_y, heading_x))
+  heading_y: ux.y
+  steer: delta_fl
+
+initial:
+  velocities:                      # rolling straight at 2 m/s
+    O: [2, 0, 0]
+    FL: [2, 0, 0]
+    RL: [2, 0, 0]
+    RR: [2, 0, 0]
+    e_rl: [0, 0, -2/0.0508]
+    f_rl: [2/0.0508, 0, 0]
+    e_rr: [0, 0, -2/0.0508]
+    f_rr: [2/0.0508, 0, 0]
+    e_fl: [0, 0, -2/0.0508]
+    f_fl: [2/0.0508, 0, 0]
+    e_fr: [0, 0, -2/0.0508]
+    f_fr: [2/0.0508, 0, 0]
+
+solver:
+  formulation: ali3p
+  dt: 1e-3
+  full_newton: true                # the tire tangents are approximate: 3 iterations instead of 8
