@@ -75,6 +75,8 @@ std::string join_names(const std::vector<std::string>& v) {
 // The model inputs over time: t,<input>,... rows, linearly interpolated. Value: the
 // interpolant; rate: the slope of the segment that ends at t (at the first row: the first
 // segment); accel: 0. Before the first and after the last row the values are held (rate 0).
+std::string fmt_g(double v, int prec = 6);  // (defined below)
+
 class InputTable {
  public:
   InputTable() = default;
@@ -129,6 +131,7 @@ class InputTable {
           row_t = v;
         } else {
           values_[k - 1].push_back(v);
+          lines_.resize(values_[k - 1].size(), lineno);
         }
       }
       if (!t_.empty() && !(row_t > t_.back())) {
@@ -168,6 +171,16 @@ class InputTable {
       throw InputProblem(path + ":" + std::to_string(header_line) + ": no column for model input" +
                          (missing.size() > 1 ? "s " : " ") + join_names(missing) + " of " + m.where() +
                          " (every input needs a column; " + inputs_are + ")");
+    // Declared ranges (the model file's inputs: {range: [min, max]}).
+    for (std::size_t i = 0; i < m.inputs.size(); ++i) {
+      const auto& info = m.inputs[i];
+      const auto& v = values_[static_cast<std::size_t>(column_[i])];
+      for (std::size_t r = 0; r < v.size(); ++r)
+        if (v[r] < info.min || v[r] > info.max)
+          throw InputProblem(path + ":" + std::to_string(lines_[r]) + ": column '" + info.name + "': " + fmt_g(v[r]) +
+                             (info.unit.empty() ? "" : " " + info.unit) + " is outside the input's declared range [" +
+                             fmt_g(info.min) + ", " + fmt_g(info.max) + "] (" + m.where() + ")");
+    }
   }
 
   bool empty() const { return t_.empty(); }
@@ -208,6 +221,7 @@ class InputTable {
  private:
   std::string path_;
   std::vector<double> t_;
+  std::vector<int> lines_;                   // file line of each row
   std::vector<std::vector<double>> values_;  // per column after t
   std::vector<int> column_;                  // per model input: its column in values_
 };
@@ -537,7 +551,7 @@ struct SignalGuard {
   }
 };
 
-std::string fmt_g(double v, int prec = 6) {
+std::string fmt_g(double v, int prec) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*g", prec, v);
   return buf;

@@ -171,4 +171,14 @@ run_expect 0 "$out/plot.log" "$twinctl" plot "$out/scooter.csv" --y out:handleba
 [ -s "$out/scooter.png" ] || fail "no plot"
 run_expect 2 "$out/plot_bad.log" "$twinctl" plot "$out/scooter.csv" --y out:nothing --out "$out/bad.png"
 
+# 7. The 1/10 car with by-wire inputs from a file, and an input outside its declared range.
+car="$(dirname "$scooter")/f1tenth.yaml"
+run_expect 0 "$out/car.log" "$twinctl" simulate "$car" --inputs "$(dirname "$scooter")/inputs/f1tenth_step_steer.csv" \
+  --duration 2 --every 100 --columns out:cog.x,out:cog.y,out:steer --out "$out/car.csv"
+expect_eq "car: steer at 2 s" "$(last "$out/car.csv" out:steer)" 0.1
+printf 't,steer,speed\n0,0,2\n1,0.5,2\n' > "$out/car_bad.csv"
+run_expect 2 "$out/car_bad.log" "$twinctl" simulate "$car" --inputs "$out/car_bad.csv" --duration 1 --out "$out/x.csv"
+grep -q "car_bad.csv:3: column 'steer': 0.5 rad is outside the input's declared range \[-0.35, 0.35\]" "$out/car_bad.log" \
+  || fail "out-of-range input not named"
+
 echo "simulate: all checks passed"

@@ -10,6 +10,7 @@
 #include "twin/mbs/integrator.hpp"
 #include "twin/models/model_file.hpp"
 #include "twin/tire/tmeasy.hpp"
+#include "tests/unit/models_test_support.hpp"
 
 namespace twin::models {
 namespace {
@@ -24,37 +25,12 @@ std::shared_ptr<const Model> car(std::vector<std::string> overrides) {
   return std::make_shared<const Model>(load_model(kDir + "f1tenth.yaml", overrides));
 }
 
-Data run(const std::shared_ptr<const Model>& m, double t_end) {
-  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
-  Data d(*m);
-  integ->initialize(d);
-  const double dt = m->solver.dt;
-  const long n = std::lround(t_end / dt);
-  for (long i = 0; i < n; ++i) {
-    const auto r = integ->step(d, dt);
-    if (!r.converged) {
-      ADD_FAILURE() << r.message;
-      break;
-    }
-  }
-  return d;
-}
+Data run(const std::shared_ptr<const Model>& m, double t_end) { return testing::run_model(m, m->solver.dt, t_end); }
 
-// World force of a wheel element on its wheel (the first three generalized forces: its
-// centre's).
+// World force of a wheel element on its wheel (its centre's generalized forces).
 Eigen::Vector3d wheel_force(const Model& m, const Data& d, const std::string& label) {
-  for (const auto& f : m.forces) {
-    if (f->label() != label) continue;
-    std::vector<double> Q(static_cast<std::size_t>(f->cols()), 0.0);
-    mbs::EvalContext x;
-    x.t = d.t;
-    x.q = d.q.data();
-    x.qd = d.qd.data();
-    f->evaluate(x, Q.data(), nullptr, nullptr);
-    return {Q[0], Q[1], Q[2]};
-  }
-  ADD_FAILURE() << "no force " << label;
-  return Eigen::Vector3d::Zero();
+  const auto Q = testing::element_force(m, d, label);
+  return {Q[0], Q[1], Q[2]};
 }
 
 Eigen::Vector3d vec(const Model& m, const Eigen::VectorXd& v, const std::string& name) {

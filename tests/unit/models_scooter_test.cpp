@@ -12,6 +12,7 @@
 #include "twin/mbs/integrator.hpp"
 #include "twin/models/model_file.hpp"
 #include "twin/models/wheel.hpp"
+#include "tests/unit/models_test_support.hpp"
 #include "twin/road/profile.hpp"
 
 namespace twin::models {
@@ -34,35 +35,14 @@ std::vector<std::string> at_rest(std::vector<std::string> more = {}) {
 }
 
 Data settle(const std::shared_ptr<const Model>& m, double dt, double t_end) {
-  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
-  Data d(*m);
-  integ->initialize(d);
-  const long n = std::lround(t_end / dt);
-  for (long i = 0; i < n; ++i) {
-    const auto r = integ->step(d, dt);
-    if (!r.converged) {
-      ADD_FAILURE() << r.message;
-      break;
-    }
-  }
-  return d;
+  return testing::run_model(m, dt, t_end);
 }
 
 // Vertical force of each wheel element on its wheel: the y components of its generalized
 // force summed over the wheel body's two points (a rigid body's resultant).
 double wheel_vertical_force(const Model& m, const Data& d, const std::string& label) {
-  for (const auto& f : m.forces) {
-    if (f->label() != label) continue;
-    std::vector<double> Q(static_cast<std::size_t>(f->cols()), 0.0);
-    mbs::EvalContext x;
-    x.t = d.t;
-    x.q = d.q.data();
-    x.qd = d.qd.data();
-    f->evaluate(x, Q.data(), nullptr, nullptr);
-    return Q[1] + Q[3];
-  }
-  ADD_FAILURE() << "no force " << label;
-  return 0;
+  const auto Q = testing::element_force(m, d, label);
+  return Q[1] + Q[3];
 }
 
 double total_mass(const Model& m) {

@@ -4,6 +4,7 @@
 // changes during a simulation lives in Data (data.hpp). Compile one with ModelBuilder or
 // the YAML loader (twin/models/model_file.hpp); share it as std::shared_ptr<const Model>.
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -65,6 +66,10 @@ struct BodyInfo {
 struct InputInfo {
   std::string name;
   std::string unit;
+  // The declared range of the input (a by-wire channel's physical limits); values outside
+  // are refused where inputs enter (twinctl simulate --inputs, the twin service).
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
 };
 
 // A named derived quantity written by simulate and published by the observer later.

@@ -611,9 +611,10 @@ void ModelBuilder::add_driver(const std::string& label, CoordId c, const TimeFun
   add_constraint(std::move(k), label);
 }
 
-int ModelBuilder::add_input(const std::string& name, const std::string& unit) {
+int ModelBuilder::add_input(const std::string& name, const std::string& unit, double min, double max) {
   if (find_input(name)) throw ModelError("input '" + name + "' is already declared");
-  inputs_.push_back({name, unit});
+  if (!(min <= max)) throw ModelError("input '" + name + "': the range [min, max] is empty");
+  inputs_.push_back({name, unit, min, max});
   return static_cast<int>(inputs_.size()) - 1;
 }
 

@@ -119,7 +119,9 @@ class ModelBuilder {
   void add_linear(const std::string& label, const VecExpr& a);                     // a = 0
   // Coordinate c = f(t) (or = an input): kinematic guidance.
   void add_driver(const std::string& label, CoordId c, const TimeFunction& f);
-  int add_input(const std::string& name, const std::string& unit = {});
+  int add_input(const std::string& name, const std::string& unit = {},
+                double min = -std::numeric_limits<double>::infinity(),
+                double max = std::numeric_limits<double>::infinity());
   std::optional<int> find_input(const std::string& name) const;
 
   // --- forces ---------------------------------------------------------------------

@@ -1,5 +1,8 @@
 #include "twin/mbs/system.hpp"
 
+#include <sstream>
+#include <stdexcept>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -194,6 +197,28 @@ void System::eval_forces(const EvalContext& x, bool tangents) {
                 tangents ? C_.data() + force_offset_[i] : nullptr);
     const auto& dofs = f->dofs();
     for (size_t a = 0; a < dofs.size(); ++a) Q[dofs[a]] += q[a];
+  }
+  // A NaN from a finite state stops the run naming the element that produced it (v - v
+  // is 0 for finite v). From a state that is itself not finite (a diverging Newton
+  // iteration), the step fails as it would anyway and the caller can retry it smaller.
+  double bad = 0.0;
+  for (double v : Qf_) bad += v - v;
+  if (bad != 0.0) report_non_finite_force(x);
+}
+
+void System::report_non_finite_force(const EvalContext& x) const {
+  for (int i = 0; i < m_.nq; ++i)
+    if (!std::isfinite(x.q[i]) || !std::isfinite(x.qd[i])) return;
+  for (size_t i = 0; i < m_.forces.size(); ++i) {
+    const double* q = Qf_.data() + force_q_offset_[i];
+    for (size_t a = 0; a < m_.forces[i]->dofs().size(); ++a) {
+      if (std::isfinite(q[a])) continue;
+      std::ostringstream os;
+      os << "force element '" << m_.forces[i]->label() << "' gave a non-finite generalized force (on "
+         << m_.coords[static_cast<size_t>(m_.forces[i]->dofs()[a])].name << ") at t = " << x.t
+         << " s from a finite state";
+      throw std::runtime_error(os.str());
+    }
   }
 }
 

@@ -35,6 +35,8 @@ class System {
   // Stage 3: (d/dt Phi_q) qd (nc).
   void eval_jdot(const EvalContext& x);
   // Stage 4: Q = gravity + forces (nq) and, with tangents, the element K and C blocks.
+  // Throws std::runtime_error naming the element (and the time) when a force is not finite
+  // at a finite state.
   void eval_forces(const EvalContext& x, bool tangents);
 
   // out = Phi_q v (nc); out += Phi_q^T w (nq); out += M v (nq); out += C v, K v (nq).
@@ -60,6 +62,7 @@ class System {
   Eigen::VectorXd Q;
 
  private:
+  void report_non_finite_force(const EvalContext& x) const;  // throws unless the state is not finite
   struct Block {
     const std::vector<int>* dofs;
     std::vector<int> slot;  // k*k entries: index into values of the stored entry of (a, c)

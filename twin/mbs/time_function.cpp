@@ -51,9 +51,9 @@ TimeValue TimeFunction::operator()(double t, const double* in_value, const doubl
     }
     case Kind::input:
       if (input >= 0 && in_value) {
-        r.value = in_value[input];
-        r.rate = in_rate ? in_rate[input] : 0.0;
-        r.accel = in_accel ? in_accel[input] : 0.0;
+        r.value = scale * in_value[input];
+        r.rate = in_rate ? scale * in_rate[input] : 0.0;
+        r.accel = in_accel ? scale * in_accel[input] : 0.0;
       }
       break;
   }

@@ -25,6 +25,7 @@ struct TimeFunction {
   double offset = 0.0, amplitude = 0.0, omega = 0.0, phase = 0.0;
   std::vector<double> times, values;
   int input = -1;
+  double scale = 1.0;  // input: value, rate and acceleration times scale (a unit or a ratio)
 
   static TimeFunction constant_value(double v);
   // Evaluate; inputs are (value, rate, accel) arrays by input index.

@@ -17,11 +17,12 @@
 #   - the rear wheels are driven through an open differential by a speed controller (the
 #     ESC holding the commanded speed): `forces: drive`, equal torques on both rear wheels
 #     from the error of their mean spin rate, gain 0.05 N m s/rad (time constant of the
-#     car's speed ~ m r^2 / gain = 0.17 s); the front wheels roll freely. The default
-#     command is 2 m/s (2 / 0.0508 = 39.37 rad/s) with the wheels straight; studies change
-#     them with `twinctl simulate --set`.
-# Inputs of the real car (speed and steering commands) drive these through the by-wire
-# mapping of the twin service (a later issue); here they are time functions.
+#     car's speed ~ m r^2 / gain = 0.17 s); the front wheels roll freely.
+# By-wire inputs, as the real car's commands: `steer` (rad, the front wheel angle) and
+# `speed` (m/s, the ESC's speed set point, as a rear wheel spin of speed / r). Example:
+#   twinctl simulate twin/models/f1tenth.yaml --inputs twin/models/inputs/f1tenth_step_steer.csv
+#     --duration 4 --out run.csv
+# Studies replace them with time functions: --set 'drivers.delta_fl=0.02' etc.
 format: twin-model/1
 name: f1tenth
 description: 1/10-scale car, rigid chassis on four TMeasy tires, steered front wheels, driven rear wheels
@@ -84,14 +85,19 @@ coordinates:
   theta_rr: {type: angle, from: ux, to: e_rr, axis: uy, initial: 0}
 
 drivers:
-  delta_fl: {type: constant, value: 0}
-  delta_fr: {type: constant, value: 0}
+  delta_fl: {type: input, input: steer}
+  delta_fr: {type: input, input: steer}
+
+inputs:
+  steer: {unit: rad, range: [-0.35, 0.35]}     # front wheel angle (left positive)
+  speed: {unit: m/s, range: [-3, 8]}           # speed set point of the ESC
 
 tires:
   tire: {type: tmeasy, file: tires/f1tenth_tmeasy.yaml}
 
 forces:
-  drive: {type: speed_control, coordinates: [theta_rl, theta_rr], rate: 2/0.0508, gain: 0.05}
+  drive: {type: speed_control, coordinates: [theta_rl, theta_rr], rate: {type: input, input: speed, scale: 1/0.0508},
+          gain: 0.05}
   tire_fl: {type: wheel, centre: FL, axle: a_fl, rim: e_fl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
   tire_fr: {type: wheel, centre: FR, axle: a_fr, rim: e_fr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
   tire_rl: {type: wheel, centre: RL, axle: uy, rim: e_rl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}

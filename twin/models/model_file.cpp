@@ -993,15 +993,22 @@ void Compiler::inputs(const YAML::Node& s) {
     Context ctx(*this, e.line);
     declare(e, Kind::input);
     std::string unit;
+    double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
     if (e.value.IsScalar()) {
       unit = e.value.Scalar();
     } else if (e.value.IsMap()) {
-      const Fields f = fields(e.value, "input '" + e.name + "'", {"unit"});
+      const Fields f = fields(e.value, "input '" + e.name + "'", {"unit", "range"});
       if (f.has("unit")) unit = scalar(f.get("unit"), "'unit' of input '" + e.name + "'", "a unit such as N or rad");
+      if (f.has("range")) {
+        const auto r = numbers(f.get("range"), "'range' of input '" + e.name + "'", 2);
+        if (r.size() != 2 || !(r[0] <= r[1])) fail(f.get("range"), "'range' of input '" + e.name + "' must be [min, max] with min <= max");
+        lo = r[0];
+        hi = r[1];
+      }
     } else if (!e.value.IsNull()) {
-      fail(e.value, "input '" + e.name + "' must be its unit (a text such as N, rad, m/s) or {unit: ...}, got " + describe(e.value));
+      fail(e.value, "input '" + e.name + "' must be its unit (a text such as N, rad, m/s) or {unit: ..., range: [min, max]}, got " + describe(e.value));
     }
-    guard(e.line, [&] { return b_->add_input(e.name, unit); });
+    guard(e.line, [&] { return b_->add_input(e.name, unit, lo, hi); });
   }
 }
 
@@ -1120,9 +1127,10 @@ TimeFunction Compiler::time_function(const YAML::Node& n, const std::string& wha
       if (!(tf.times[k] > tf.times[k - 1]))
         fail(tn[k], what + ": 'times' must increase strictly (item " + std::to_string(k + 1) + ")");
   } else {
-    const Fields f = fields(n, what, {"type", "input"});
+    const Fields f = fields(n, what, {"type", "input", "scale"});
     tf.kind = TimeFunction::Kind::input;
     tf.input = input(need(f, "input", "the input's name"), "'input' of " + what);
+    tf.scale = opt_number(f, "scale", 1.0);
   }
   return tf;
 }
