@@ -90,5 +90,41 @@ TEST(F1tenthModel, SteadyCorneringYawRateGainMatchesTheSingleTrackModel) {
   }
 }
 
+// Parked on a 10 % slope with the rear wheels locked (the parking brake), front wheels
+// free: the rear tires' stand-still stick (TMeasy deflection state) holds the car. The
+// slope is gravity tilted by atan(0.1) over a flat road (the same load on a rigid road).
+TEST(F1tenthModel, ParkedOnA10PercentSlopeCreepsLessThan1mmIn10s) {
+  const auto m = car({"gravity=[-9.81*sin(atan(0.1)), 0, -9.81*cos(atan(0.1))]",
+                      "drivers.theta_rl={type: constant, value: 0}", "drivers.theta_rr={type: constant, value: 0}",
+                      "drivers.delta_fl=0", "drivers.delta_fr=0", "forces.drive.rate=0", "initial={}"});
+  ASSERT_EQ(m->force_state_size, 8);  // (xe, ye) of four TMeasy tires
+  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
+  Data d(*m);
+  integ->initialize(d);
+  double x_settled = 0;
+  for (int i = 1; i <= 12000; ++i) {
+    const auto r = integ->step(d, 1e-3);
+    ASSERT_TRUE(r.converged) << r.message;
+    if (i == 2000) x_settled = d.q[m->coordinate_index("O.x")];
+  }
+  const double creep = d.q[m->coordinate_index("O.x")] - x_settled;
+  RecordProperty("creep_10s_m", std::to_string(creep));
+  RecordProperty("settled_x_m", std::to_string(x_settled));
+  EXPECT_LT(std::abs(creep), 1e-3);
+  // Held by the tires' deflection: the rear patches' tread springs (cx = 2000 N/m in the
+  // tire file) carry the downhill force m g sin(atan 0.1); the free front wheels nothing.
+  const tire::TmeasyModel tm = tire::load_tmeasy(kDir + "tires/f1tenth_tmeasy.yaml");
+  auto xe = [&](const char* label) {
+    for (const auto& f : m->forces)
+      if (f->label() == label) return d.force_state[f->state_offset()];
+    ADD_FAILURE() << label;
+    return 0.0;
+  };
+  const double held = tm.cx * std::abs(xe("tire_rl") + xe("tire_rr"));
+  RecordProperty("rear_patch_force_N", std::to_string(held));
+  EXPECT_NEAR(held / (kMass * kG * std::sin(std::atan(0.1))), 1.0, 0.05);
+  EXPECT_LT(tm.cx * std::abs(xe("tire_fl") + xe("tire_fr")), 0.05 * held);
+}
+
 }  // namespace
 }  // namespace twin::models

@@ -28,6 +28,7 @@ class Ali3p final : public FormulationBase {
   }
 
   StepReport step(Data& d, double dt) override {
+    step_dt_ = dt;
     const Model& m = *model_;
     StepReport rep;
     if (dt != alpha_dt_) {
@@ -86,6 +87,7 @@ class Ali3p final : public FormulationBase {
     d.t = t1;
     trapezoidal_rates(d, dt);
     project(d, dt, alpha);
+    advance_force_states(d, dt);
     return rep;
   }
 

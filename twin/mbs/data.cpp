@@ -8,7 +8,11 @@ namespace twin::mbs {
 Data::Data(const Model& m)
     : q(m.q0), qd(m.qd0), qdd(Eigen::VectorXd::Zero(m.nq)), lambda(Eigen::VectorXd::Zero(m.nc)),
       input_value(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(m.inputs.size()))),
-      input_rate(input_value), input_accel(input_value) {}
+      input_rate(input_value), input_accel(input_value),
+      force_state(Eigen::VectorXd::Zero(m.force_state_size)) {
+  for (const auto& f : m.forces)
+    if (f->state_size() > 0) f->initial_state(force_state.data() + f->state_offset());
+}
 
 namespace {
 EvalContext context_of(const Data& d) {
@@ -16,6 +20,7 @@ EvalContext context_of(const Data& d) {
   x.t = d.t;
   x.q = d.q.data();
   x.qd = d.qd.data();
+  if (d.force_state.size()) x.force_state = d.force_state.data();
   if (d.input_value.size()) {
     x.input_value = d.input_value.data();
     x.input_rate = d.input_rate.data();

@@ -16,6 +16,8 @@ struct Data {
   // Per model input (Model::inputs): value, first and second time derivative, set by the
   // caller before each step (drivers and loads read them at the end-of-step time).
   Eigen::VectorXd input_value, input_rate, input_accel;
+  // The force elements' own states (Force::state_size), advanced by each converged step.
+  Eigen::VectorXd force_state;
 
   Data() = default;
   explicit Data(const Model& m);  // q0, qd0, zero accelerations and multipliers

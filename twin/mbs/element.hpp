@@ -32,6 +32,13 @@ struct EvalContext {
   // Per coordinate, owned by the System that made the context (never shared between
   // threads); may be null.
   TrigCache* trig = nullptr;
+  // The force elements' own states (Data::force_state, at the start of the step being
+  // solved; an element reads its slice at Force::state_offset()), and the step: dt > 0
+  // while a step of dt is solved, 0 outside a step (an element then answers for its
+  // current state without advancing it). force_state may be null (no state kept: an
+  // element with state answers its steady value).
+  const double* force_state = nullptr;
+  double dt = 0.0;
   // cos and sin of coordinate i.
   void cos_sin(int i, double& c, double& s) const {
     const double th = q[i];
@@ -84,10 +91,22 @@ class Constraint : public Element {
 class Force : public Element {
  public:
   virtual void evaluate(const EvalContext& x, double* Q, double* K, double* C) const = 0;
+  // Elements with internal state (a tire's deflection, a stick-slip state): its size,
+  // its initial value, and its update over a converged step (x at the end of the step,
+  // x.dt the step; s holds the state at the start and receives the one at the end). The
+  // state lives in Data::force_state, so copies of a Data (an observer's) carry it.
+  virtual int state_size() const { return 0; }
+  virtual void initial_state(double* /*s*/) const {}
+  virtual void advance_state(const EvalContext& /*x*/, double* /*s*/) const {}
+  int state_offset() const { return state_offset_; }
+  void set_state_offset(int offset) { state_offset_ = offset; }
   // Stored energy (springs, gravity-like fields); dissipative elements return 0.
   virtual double potential_energy(const EvalContext& /*x*/) const { return 0.0; }
   // Energy lost per unit time (dampers, friction): lets a test close the energy balance.
   virtual double dissipated_power(const EvalContext& /*x*/) const { return 0.0; }
+
+ private:
+  int state_offset_ = 0;
 };
 
 }  // namespace twin::mbs

@@ -27,8 +27,15 @@ class FormulationBase : public Integrator {
 
  protected:
   EvalContext ctx(const Data& d, const Eigen::VectorXd& q, const Eigen::VectorXd& qd, double t) const {
-    return sys_.context(d, q.data(), qd.data(), t);
+    EvalContext x = sys_.context(d, q.data(), qd.data(), t);
+    x.dt = step_dt_;
+    return x;
   }
+  // The step being solved (EvalContext::dt); 0 outside a step.
+  double step_dt_ = 0.0;
+  // After a converged step of dt: the force elements' states to the end of the step.
+  void advance_force_states(Data& d, double dt) const;
+  mutable Eigen::VectorXd scratch_state_;  // (sized at the first step with state)
   // Throws KinematicsError naming the coordinate where the leading matrix lost definiteness.
   [[noreturn]] void singular(int column, const char* what) const;
   std::string worst_constraint(const Eigen::VectorXd& phi) const;

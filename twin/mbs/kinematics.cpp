@@ -45,6 +45,17 @@ void FormulationBase::save_start(const Data& d) {
   start_lambda_ = d.lambda;
 }
 
+void FormulationBase::advance_force_states(Data& d, double dt) const {
+  if (model_->force_state_size == 0) return;
+  EvalContext x = sys_.context(d, d.q.data(), d.qd.data(), d.t);
+  x.dt = dt;
+  // Every element reads the states at the start of the step: update a copy, then commit.
+  scratch_state_ = d.force_state;
+  for (const auto& f : model_->forces)
+    if (f->state_size() > 0) f->advance_state(x, scratch_state_.data() + f->state_offset());
+  d.force_state.swap(scratch_state_);
+}
+
 void FormulationBase::begin_trapezoidal_step(Data& d, double dt) {
   save_start(d);
   pred_qd_ = d.qd + dt * d.qdd;
@@ -242,6 +253,7 @@ void FormulationBase::solve_accelerations(Data& d) {
 }
 
 void FormulationBase::initialize(Data& d) {
+  step_dt_ = 0.0;
   const Model& m = *model_;
   if (d.q.size() != m.nq || d.qd.size() != m.nq)
     throw KinematicsError(m.where() + ": state has the wrong size");

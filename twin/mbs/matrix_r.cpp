@@ -99,6 +99,7 @@ class MatrixR final : public FormulationBase {
   const std::vector<int>& independent() const { return z_idx_; }
 
   StepReport step(Data& d, double dt) override {
+    step_dt_ = dt;
     StepReport rep;
     if (!ready_) {
       rep.converged = false;
@@ -195,6 +196,7 @@ class MatrixR final : public FormulationBase {
     }
     d.t = t1;
     record_history(d, dt);
+    advance_force_states(d, dt);
     rep.factorizations = factorizations_;
     return rep;
   }

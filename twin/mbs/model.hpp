@@ -115,6 +115,7 @@ struct Model {
   std::vector<std::string> constraint_where;  // "file:line" each came from (may be empty)
   std::vector<std::string> coord_where;       // "file:line" each coordinate came from
   std::vector<std::unique_ptr<Force>> forces;
+  int force_state_size = 0;  // sum of the forces' state_size(): Data::force_state
 
   Eigen::VectorXd q0, qd0;  // initial values from the file (positions may not assemble)
   std::vector<int> given_positions;   // coordinates the assembly keeps (as given)

@@ -693,6 +693,11 @@ Model ModelBuilder::build() {
   m.constraint_where = constraint_where_;
   m.coord_where = coord_where_;
   m.forces = std::move(forces_);
+  m.force_state_size = 0;
+  for (auto& f : m.forces) {
+    f->set_state_offset(m.force_state_size);
+    m.force_state_size += f->state_size();
+  }
   int row = 0;
   for (const auto& c : m.constraints) {
     m.constraint_row.push_back(row);

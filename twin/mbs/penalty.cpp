@@ -31,6 +31,7 @@ class Penalty final : public FormulationBase {
   static double penalty_factor(double dt) { return 1e8 * std::clamp(1e-3 / dt, 1.0, 10.0); }
 
   StepReport step(Data& d, double dt) override {
+    step_dt_ = dt;
     const Model& m = *model_;
     StepReport rep;
     if (dt != alpha_dt_) {
@@ -84,6 +85,7 @@ class Penalty final : public FormulationBase {
     }
     d.t = t1;
     trapezoidal_rates(d, dt);
+    advance_force_states(d, dt);
     return rep;
   }
 

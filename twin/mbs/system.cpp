@@ -60,6 +60,7 @@ EvalContext System::context(const Data& d, const double* q, const double* qd, do
   x.q = q;
   x.qd = qd;
   x.trig = trig_.data();
+  if (d.force_state.size()) x.force_state = d.force_state.data();
   if (d.input_value.size()) {
     x.input_value = d.input_value.data();
     x.input_rate = d.input_rate.data();

@@ -125,7 +125,25 @@ class SpatialWheel final : public mbs::Force {
  public:
   SpatialWheel(PlanarWheelSpec s) : s_(std::move(s)) {}
 
+  // TMeasy keeps its contact-patch deflection (xe, ye) as the element's state.
+  int state_size() const override { return s_.tire.tmeasy ? 2 : 0; }
+  void advance_state(const mbs::EvalContext& x, double* st) const override {
+    double end[2] = {0.0, 0.0};  // out of contact the patch relaxes
+    contact(x, st, end, nullptr, nullptr, nullptr);
+    st[0] = end[0];
+    st[1] = end[1];
+  }
   void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override {
+    const double* st = x.force_state && s_.tire.tmeasy ? x.force_state + state_offset() : nullptr;
+    contact(x, st, nullptr, Q, K, C);
+  }
+
+ private:
+  // The contact at x; with a TMeasy state `st` (at the start of the step): during a step
+  // (x.dt > 0) the forces at its end from one semi-implicit deflection step, written to
+  // `end` when given; outside a step the forces of the current deflection. Without a
+  // state: the steady-state law. Q, K, C may be null (a state update only).
+  void contact(const mbs::EvalContext& x, const double* st, double* end, double* Q, double* K, double* C) const {
     const int* d = dofs_.data();
     auto vec = [&](const double* v, int k) { return V3(v[d[k]], v[d[k + 1]], v[d[k + 2]]); };
     const V3 c = vec(x.q, 0), a = vec(x.q, 3), e = vec(x.q, 6);
@@ -155,8 +173,17 @@ class SpatialWheel final : public mbs::Force {
     in.omega = omega;
     in.mu_scale = road->mu;
     tire::TireOutput o;
-    if (s_.tire.magic_formula) o = tire::mf_forces(*s_.tire.magic_formula, in);
-    else if (s_.tire.tmeasy) o = tire::tmeasy_steady(*s_.tire.tmeasy, in);
+    if (s_.tire.magic_formula) {
+      o = tire::mf_forces(*s_.tire.magic_formula, in);
+    } else if (s_.tire.tmeasy && st && x.dt > 0.0) {
+      tire::TmeasyState ts{st[0], st[1]};
+      o = tire::tmeasy_step(*s_.tire.tmeasy, in, ts, x.dt);
+      if (end) end[0] = ts.xe, end[1] = ts.ye;
+    } else if (s_.tire.tmeasy && st) {
+      o = tire::tmeasy_dynamic(*s_.tire.tmeasy, in, tire::TmeasyState{st[0], st[1]}).out;
+    } else if (s_.tire.tmeasy) {
+      o = tire::tmeasy_steady(*s_.tire.tmeasy, in);
+    }
     else o.my = -s_.rolling_resistance * fn * s_.radius * std::tanh(omega / 0.01);
     if (!s_.tire.empty() && o.my == 0.0) o.my = -s_.rolling_resistance * fn * s_.radius * std::tanh(omega / 0.01);
     const V3 F = o.fx * xc + o.fy * yc + fn * n;
@@ -164,6 +191,7 @@ class SpatialWheel final : public mbs::Force {
     if (!F.allFinite() || !M.allFinite())
       throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
                                " s (Fn " + num(fn) + " N, Fx " + num(o.fx) + " N, Fy " + num(o.fy) + " N)");
+    if (!Q) return;
     const V3 qa = M.cross(a), qe = M.dot(a) * a.cross(e);
     for (int k = 0; k < 3; ++k) {
       Q[k] += F[k];
