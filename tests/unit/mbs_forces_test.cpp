@@ -6,6 +6,7 @@
 #include <random>
 
 #include "twin/mbs/forces.hpp"
+#include "twin/mbs/integrator.hpp"
 
 namespace twin::mbs {
 namespace {
@@ -561,6 +562,82 @@ TEST(MbsForces, PointForceTangentsPlanarAndSpatial) {
     add_test_field(b, b.body_point(body, {0.5, -0.2, 0.7}));
     Model m = b.build();
     for (unsigned seed = 1; seed <= 3; ++seed) expect_tangents(*m.forces[0], random_state(m, seed));
+  }
+}
+
+}  // namespace
+}  // namespace twin::mbs
+
+namespace twin::mbs {
+namespace {
+
+// ---- force elements with their own state ------------------------------------------------
+
+// A first-order lag of a point's x, s' = (x - s) / tau, advanced implicitly over each step
+// (s+ = (s + dt/tau x) / (1 + dt/tau)); it pushes the point with -k (x - s), so the state
+// matters to the dynamics. Counts its updates.
+class LaggedSpring final : public Force {
+ public:
+  LaggedSpring(double k, double tau) : k_(k), tau_(tau) {}
+  int state_size() const override { return 1; }
+  void initial_state(double* s) const override { s[0] = 0.25; }
+  void evaluate(const EvalContext& x, double* Q, double* K, double*) const override {
+    const double xp = x.q[dofs_[0]];
+    double s = x.force_state ? x.force_state[state_offset()] : xp;
+    if (x.dt > 0.0) s = (s + x.dt / tau_ * xp) / (1.0 + x.dt / tau_);  // at the end of the step
+    Q[0] += -k_ * (xp - s);
+    if (K) K[0] += k_ * (x.dt > 0.0 ? 1.0 - (x.dt / tau_) / (1.0 + x.dt / tau_) : 1.0);
+  }
+  void advance_state(const EvalContext& x, double* s) const override {
+    s[0] = (s[0] + x.dt / tau_ * x.q[dofs_[0]]) / (1.0 + x.dt / tau_);
+    ++advances;
+  }
+  mutable int advances = 0;
+
+ private:
+  double k_, tau_;
+};
+
+TEST(MbsForceState, AdvancedOnceAfterEachConvergedStepAndCarriedByDataCopies) {
+  ModelBuilder b("lag", 2);
+  auto p = b.add_point("P", {0.0, 0.0, 0.0});
+  b.add_point_mass(p, 1.0);
+  ColumnMap cols;
+  cols.column(b.point_coord(p, 0).index);
+  auto f = std::make_unique<LaggedSpring>(100.0, 0.05);
+  const LaggedSpring* lag = f.get();
+  f->set_dofs(cols.dofs());
+  f->set_label("lag");
+  b.add_force(std::move(f));
+  b.set_initial_velocity(b.point_coord(p, 0), 1.0);
+  auto m = std::make_shared<const Model>(b.build());
+  ASSERT_EQ(m->force_state_size, 1);
+  for (Formulation form : {Formulation::ali3p, Formulation::penalty}) {
+    IntegratorOptions o;
+    o.formulation = form;
+    auto integ = make_integrator(m, o);
+    Data d(*m);
+    EXPECT_EQ(d.force_state[0], 0.25);  // initial_state
+    integ->initialize(d);
+    const int before = lag->advances;
+    // The reference: the same implicit lag applied to the converged x of every step.
+    double s_ref = d.force_state[0];
+    for (int i = 0; i < 200; ++i) {
+      ASSERT_TRUE(integ->step(d, 1e-3).converged);
+      s_ref = (s_ref + 1e-3 / 0.05 * d.q[0]) / (1.0 + 1e-3 / 0.05);
+      ASSERT_NEAR(d.force_state[0], s_ref, 1e-15) << i;
+    }
+    EXPECT_EQ(lag->advances - before, 200);  // once per step, not per iteration
+    // A copy steps to the same state; changing the copy's state changes its dynamics only.
+    Data c = d;
+    ASSERT_TRUE(integ->step(d, 1e-3).converged);
+    ASSERT_TRUE(integ->step(c, 1e-3).converged);
+    EXPECT_EQ(c.force_state[0], d.force_state[0]);
+    EXPECT_EQ(c.q[0], d.q[0]);
+    c.force_state[0] += 0.1;
+    ASSERT_TRUE(integ->step(c, 1e-3).converged);
+    ASSERT_TRUE(integ->step(d, 1e-3).converged);
+    EXPECT_GT(std::abs(c.q[0] - d.q[0]), 1e-9);
   }
 }
 
