@@ -1140,8 +1140,8 @@ void Compiler::drivers(const YAML::Node& s) {
     Context ctx(*this, entry.line);
     const std::string what = "driver '" + entry.name + "'";
     const auto [e, on] = switchable(entry, what);
+    const CoordId c = coord_named(e.key, e.name, what);  // a switched-off driver still names a coordinate
     if (!on) continue;
-    const CoordId c = coord_named(e.key, e.name, what);
     const TimeFunction f = time_function(e.value, "the function of " + what);
     guard(e.line, [&] { b_->add_driver("driver " + e.name, c, f); });
   }
