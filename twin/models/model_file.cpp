@@ -1445,7 +1445,7 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
     rim = vector(need(f, "rim", "a unit vector of the wheel body perpendicular to the axle (gives the spin)"),
                  "'rim' of " + what);
   }
-  twin::models::PlanarWheelSpec sp;
+  twin::models::WheelSpec sp;
   sp.radius = number_min(need(f, "radius", "m, unloaded"), "'radius' of " + what, 0.0, true);
   sp.stiffness = number_min(need(f, "stiffness", "N/m, radial"), "'stiffness' of " + what, 0.0, true);
   sp.damping = opt_number(f, "damping", 0.0, 0.0);

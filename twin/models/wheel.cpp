@@ -62,7 +62,7 @@ Tangential tangential(const TireLaw& law, double fz, double vx, double omega_rol
 
 class PlanarWheel final : public mbs::Force {
  public:
-  PlanarWheel(PlanarWheelSpec s) : s_(std::move(s)) {}
+  PlanarWheel(WheelSpec s) : s_(std::move(s)) {}
 
   void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override {
     const int* d = dofs_.data();
@@ -116,14 +116,14 @@ class PlanarWheel final : public mbs::Force {
     for (int i = 0; i < 2; ++i)
       for (int j = 0; j < 2; ++j) M[i * 4 + j] += a * n[i] * n[j];
   }
-  PlanarWheelSpec s_;
+  WheelSpec s_;
 };
 
 using V3 = Eigen::Vector3d;
 
 class SpatialWheel final : public mbs::Force {
  public:
-  SpatialWheel(PlanarWheelSpec s) : s_(std::move(s)) {}
+  SpatialWheel(WheelSpec s) : s_(std::move(s)) {}
 
   // TMeasy keeps its contact-patch deflection (xe, ye) as the element's state.
   int state_size() const override { return s_.tire.tmeasy ? 2 : 0; }
@@ -224,10 +224,10 @@ class SpatialWheel final : public mbs::Force {
   }
 
  private:
-  PlanarWheelSpec s_;
+  WheelSpec s_;
 };
 
-void check_spec(const std::string& what, const PlanarWheelSpec& s) {
+void check_spec(const std::string& what, const WheelSpec& s) {
   if (!(s.radius > 0.0) || !std::isfinite(s.radius)) throw ModelError(what + ": radius must be positive, got " + num(s.radius));
   if (!(s.stiffness > 0.0) || !std::isfinite(s.stiffness))
     throw ModelError(what + ": stiffness must be positive (N/m), got " + num(s.stiffness));
@@ -298,7 +298,7 @@ RingContact ring_contact(const road::Surface& road, double road_y, double xc, do
 }
 
 void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::PointId rim,
-                      const PlanarWheelSpec& s) {
+                      const WheelSpec& s) {
   const std::string what = "wheel '" + label + "'";
   if (b.dim() != 2) throw ModelError(what + ": a planar wheel needs a planar model (dimension: 2)");
   check_spec(what, s);
@@ -315,7 +315,7 @@ void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::Point
 }
 
 void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
-                       mbs::VectorId rim, const PlanarWheelSpec& s) {
+                       mbs::VectorId rim, const WheelSpec& s) {
   const std::string what = "wheel '" + label + "'";
   if (b.dim() != 3) throw ModelError(what + ": a spatial wheel needs a spatial model (dimension: 3)");
   check_spec(what, s);

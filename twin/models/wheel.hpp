@@ -62,13 +62,13 @@ struct TireLaw {
 
 enum class Contact { ring, point };
 
-struct PlanarWheelSpec {
+struct WheelSpec {
   double radius = 0.0;              // m, unloaded radius of the contact ring (> 0)
   double stiffness = 0.0;           // N/m, radial (> 0)
   double damping = 0.0;             // N s/m, radial (>= 0)
   double rolling_resistance = 0.0;  // -, f_r when the tire law gives no My (My = f_r Fn R)
-  double road_y = 0.0;              // m, the road's lateral coordinate of the wheel's track
-  Contact contact = Contact::ring;
+  double road_y = 0.0;              // m, planar wheels: the road's lateral coordinate of the wheel's track
+  Contact contact = Contact::ring;  // planar wheels (spatial ones use the tangent plane)
   std::shared_ptr<const road::Surface> road;  // required
   TireLaw tire;                                // empty: no tangential force
 };
@@ -76,13 +76,13 @@ struct PlanarWheelSpec {
 // Adds a spatial wheel: centre point, axle and rim unit vectors of the wheel body (moving;
 // a perpendicular to e). road_y and contact are not used (tangent-plane contact).
 void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
-                       mbs::VectorId rim, const PlanarWheelSpec& spec);
+                       mbs::VectorId rim, const WheelSpec& spec);
 
 // Adds the wheel at `centre` with the wheel-fixed point `rim` (both points of the wheel
 // body; |rim - centre| fixed by it). Throws ModelError on a bad spec or a planar model
 // missing.
 void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::PointId rim,
-                      const PlanarWheelSpec& spec);
+                      const WheelSpec& spec);
 
 // The contact of a ring with a road in the x-z plane at y = road_y: the closest road
 // point to the centre (xc, zc) within the radius. Exposed for tests and outputs.
