@@ -580,7 +580,7 @@ class LaggedSpring final : public Force {
  public:
   LaggedSpring(double k, double tau) : k_(k), tau_(tau) {}
   int state_size() const override { return 1; }
-  void initial_state(double* s) const override { s[0] = 0.25; }
+  void initial_state(const double*, double* s) const override { s[0] = 0.25; }
   void evaluate(const EvalContext& x, double* Q, double* K, double*) const override {
     const double xp = x.q[dofs_[0]];
     double s = x.force_state ? x.force_state[state_offset()] : xp;

@@ -98,18 +98,8 @@ TEST(F1tenthModel, ParkedOnA10PercentSlopeCreepsLessThan1mmIn10s) {
                       "drivers.theta_rl={type: constant, value: 0}", "drivers.theta_rr={type: constant, value: 0}",
                       "drivers.delta_fl=0", "drivers.delta_fr=0", "forces.drive.rate=0", "initial={}"});
   ASSERT_EQ(m->force_state_size, 8);  // (xe, ye) of four TMeasy tires
-  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
-  Data d(*m);
-  integ->initialize(d);
-  double x_settled = 0;
-  for (int i = 1; i <= 12000; ++i) {
-    const auto r = integ->step(d, 1e-3);
-    ASSERT_TRUE(r.converged) << r.message;
-    if (i == 2000) x_settled = d.q[m->coordinate_index("O.x")];
-  }
-  const double creep = d.q[m->coordinate_index("O.x")] - x_settled;
-  RecordProperty("creep_10s_m", std::to_string(creep));
-  RecordProperty("settled_x_m", std::to_string(x_settled));
+  double x_settled = 0, creep = 0;
+  const Data d = testing::parked_creep(m, x_settled, creep);
   EXPECT_LT(std::abs(creep), 1e-3);
   // Held by the tires' deflection: the rear patches' tread springs (cx = 2000 N/m in the
   // tire file) carry the downhill force m g sin(atan 0.1); the free front wheels nothing.

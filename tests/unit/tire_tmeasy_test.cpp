@@ -314,7 +314,7 @@ std::string slurp(const std::string& path) {
 }
 
 TEST(TireTmeasyFile, TheExampleFileLoadsAndValidates) {
-  const std::string path = std::string(TWIN_SOURCE_DIR) + "/examples/tires/tmeasy_155_80R13.yaml";
+  const std::string path = std::string(TWIN_SOURCE_DIR) + "/twin/models/tires/tmeasy_155_80R13.yaml";
   const TmeasyModel m = load_tmeasy(path);
   EXPECT_EQ(m.name, path);
   EXPECT_GT(m.fz_nominal, 0.0);
@@ -335,7 +335,7 @@ void expect_error(const std::string& text, int line, const std::string& needle) 
 }
 
 TEST(TireTmeasyFile, ErrorsNameTheFileLineAndKey) {
-  const std::string good = slurp(std::string(TWIN_SOURCE_DIR) + "/examples/tires/tmeasy_155_80R13.yaml");
+  const std::string good = slurp(std::string(TWIN_SOURCE_DIR) + "/twin/models/tires/tmeasy_155_80R13.yaml");
   ASSERT_NO_THROW(parse_tmeasy(good, "good.yaml"));
   // Replace one line of the example, find its number.
   auto with = [&](const std::string& from, const std::string& to, int* line) {

@@ -39,7 +39,7 @@ class Ali3p final : public FormulationBase {
     const double h2 = dt * dt / 4.0;
     const double t1 = d.t + dt;
     begin_trapezoidal_step(d, dt);
-    const double tol = options_.tolerance * std::max(1.0, d.q.lpNorm<Eigen::Infinity>());
+    const double tol = options_.tolerance * position_scale(d.q);
     const bool tangents = !m.forces.empty();
     // Modified Newton: the leading matrix is factorized at the first iteration and again
     // only when the update stops shrinking fast (ratio above 0.2).

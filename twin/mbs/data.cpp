@@ -11,7 +11,7 @@ Data::Data(const Model& m)
       input_rate(input_value), input_accel(input_value),
       force_state(Eigen::VectorXd::Zero(m.force_state_size)) {
   for (const auto& f : m.forces)
-    if (f->state_size() > 0) f->initial_state(force_state.data() + f->state_offset());
+    if (f->state_size() > 0) f->initial_state(q.data(), force_state.data() + f->state_offset());
 }
 
 namespace {

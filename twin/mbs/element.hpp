@@ -96,7 +96,8 @@ class Force : public Element {
   // x.dt the step; s holds the state at the start and receives the one at the end). The
   // state lives in Data::force_state, so copies of a Data (an observer's) carry it.
   virtual int state_size() const { return 0; }
-  virtual void initial_state(double* /*s*/) const {}
+  // q: the positions a Data starts from (Model::q0).
+  virtual void initial_state(const double* /*q*/, double* /*s*/) const {}
   virtual void advance_state(const EvalContext& /*x*/, double* /*s*/) const {}
   int state_offset() const { return state_offset_; }
   void set_state_offset(int offset) { state_offset_ = offset; }

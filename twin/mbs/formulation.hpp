@@ -139,6 +139,16 @@ class FormulationBase : public Integrator {
   void tangent_times(const double* v, double dt, double* out);
 
   const char* name_ = "";  // "ALI3-P", "matrix-R", "penalty"
+  // The size of the positions that scales the Newton tolerance: max(1, |q_i|) over every
+  // coordinate but relative angles, which grow without bound on a spinning wheel (a car's
+  // wheels pass 1000 rad in 15 s; with them in the norm the tolerance loosened a
+  // thousandfold and the step stopped on an unconverged update).
+  double position_scale(const Eigen::VectorXd& q) const {
+    double s = 1.0;
+    for (int i : scaled_coords_) s = std::max(s, std::abs(q[i]));
+    return s;
+  }
+  std::vector<int> scaled_coords_;
   Eigen::VectorXd start_q_, start_qd_, start_qdd_, start_lambda_, tangent_scratch_;
   Eigen::VectorXd pred_qd_, e_;  // qd_n + dt qdd_n, and the correction of the predictor
   double mass_scale_;  // mean diagonal of M

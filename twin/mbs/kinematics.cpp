@@ -12,6 +12,8 @@ namespace twin::mbs {
 FormulationBase::FormulationBase(std::shared_ptr<const Model> m, const IntegratorOptions& o)
     : Integrator(std::move(m), o), sys_(*model_, o.solver, o.dense_below) {
   mass_scale_ = sys_.mean_mass_diagonal();
+  for (int i = 0; i < model_->nq; ++i)
+    if (model_->coords[static_cast<size_t>(i)].kind != CoordinateKind::angle) scaled_coords_.push_back(i);
   const int n = model_->nq, c = model_->nc;
   r_ = dq_ = w_ = Eigen::VectorXd::Zero(n);
   start_q_ = start_qd_ = start_qdd_ = tangent_scratch_ = pred_qd_ = e_ = Eigen::VectorXd::Zero(n);

@@ -215,7 +215,7 @@ class MatrixR final : public FormulationBase {
     factor_g();
     ++factorizations_;
     if (!sys_.factorize(&failed)) return false;
-    const double threshold = 1e-13 * std::max(1.0, d.q.lpNorm<Eigen::Infinity>());
+    const double threshold = 1e-13 * position_scale(d.q);
     bool moved = false;
     for (int it = 0;; ++it) {
       const double viol = sys_.phi.size() ? sys_.phi.lpNorm<Eigen::Infinity>() : 0.0;

@@ -191,8 +191,13 @@ CoordId ModelBuilder::add_angle(const std::string& name, const VecExpr& from, co
 
 CoordId ModelBuilder::add_distance(const std::string& name, PointId a, PointId b, double initial,
                                    const std::optional<VecExpr>& axis, const std::string& where) {
+  return add_distance(name, VecExpr::point(a), VecExpr::point(b), initial, axis, where);
+}
+
+CoordId ModelBuilder::add_distance(const std::string& name, const VecExpr& a, const VecExpr& b, double initial,
+                                   const std::optional<VecExpr>& axis, const std::string& where) {
   check_name(name, where);
-  const VecExpr d = VecExpr::diff(b, a);
+  const VecExpr d = VecExpr(b).add(a, -Mat3::Identity());
   const Vec3 d0 = value_at_initial(d);
   double ln = 1.0;
   double measured = d0.norm();
@@ -546,6 +551,28 @@ void ModelBuilder::add_point_on_line(const std::string& label, PointId p, PointI
 void ModelBuilder::add_point_on_plane(const std::string& label, PointId p, PointId on,
                                       const VecExpr& normal) {
   add_dot(label, VecExpr::diff(p, on), normal, 0.0);
+}
+
+void ModelBuilder::add_point_on_line(const std::string& label, const VecExpr& p, const VecExpr& on,
+                                     const VecExpr& direction) {
+  add_cross(label, VecExpr(p).add(on, -Mat3::Identity()), direction);
+}
+
+void ModelBuilder::add_point_on_plane(const std::string& label, const VecExpr& p, const VecExpr& on,
+                                      const VecExpr& normal) {
+  add_dot(label, VecExpr(p).add(on, -Mat3::Identity()), normal, 0.0);
+}
+
+void ModelBuilder::add_link(const std::string& label, const VecExpr& a, const VecExpr& b, double length) {
+  if (!(length > 1e-12) || !std::isfinite(length))
+    throw ModelError(at(context_) + "link '" + label + "': the length must be positive, got " + std::to_string(length));
+  const VecExpr d = VecExpr(b).add(a, -Mat3::Identity());
+  ColumnMap cols;
+  LocalExpr de = compile(d, cols);
+  if (de.terms.empty()) throw ModelError(at(context_) + "link '" + label + "': both ends are fixed");
+  auto k = std::make_unique<DotConstraint>(de, de, length * length, true);
+  k->set_dofs(cols.dofs());
+  add_constraint(std::move(k), label);
 }
 
 void ModelBuilder::add_parallel(const std::string& label, const VecExpr& a, const VecExpr& b) {

@@ -64,6 +64,10 @@ class ModelBuilder {
   CoordId add_distance(const std::string& name, PointId a, PointId b, double initial,
                        const std::optional<VecExpr>& axis = std::nullopt,
                        const std::string& where = {});
+  // The same between any two locations (points or body-fixed material points).
+  CoordId add_distance(const std::string& name, const VecExpr& a, const VecExpr& b, double initial,
+                       const std::optional<VecExpr>& axis = std::nullopt,
+                       const std::string& where = {});
 
   // --- bodies ---------------------------------------------------------------------
   // Uniform slender bar from i to j (mass 0: a massless rigid link). Its length is
@@ -94,6 +98,15 @@ class ModelBuilder {
   void add_coincident(const std::string& label, PointId a, PointId b);  // revolute (2D) / spherical (3D)
   void add_point_on_line(const std::string& label, PointId p, PointId on, const VecExpr& direction);
   void add_point_on_plane(const std::string& label, PointId p, PointId on, const VecExpr& normal);
+  // The same between locations: p and `on` may be body-fixed material points (a strut's
+  // top mount on the chassis sliding on the strut axis of a knuckle, say).
+  void add_point_on_line(const std::string& label, const VecExpr& p, const VecExpr& on, const VecExpr& direction);
+  void add_point_on_plane(const std::string& label, const VecExpr& p, const VecExpr& on, const VecExpr& normal);
+  // A massless rigid link between two locations: |a - b| = length (> 0). Natural
+  // coordinates' way to hold a wishbone's ball joint at its arm's length from each inboard
+  // pivot without giving the arm coordinates of its own (the arm's mass goes to the bodies
+  // it joins).
+  void add_link(const std::string& label, const VecExpr& a, const VecExpr& b, double length);
   void add_parallel(const std::string& label, const VecExpr& a, const VecExpr& b);
   void add_perpendicular(const std::string& label, const VecExpr& a, const VecExpr& b);
   // Spatial revolute between bodies with points a, b (coincident) and axes u, v (equal).

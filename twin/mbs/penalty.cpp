@@ -43,7 +43,7 @@ class Penalty final : public FormulationBase {
     const double h2 = dt * dt / 4.0;
     const double t1 = d.t + dt;
     begin_trapezoidal_step(d, dt);
-    const double tol = options_.tolerance * std::max(1.0, d.q.lpNorm<Eigen::Infinity>());
+    const double tol = options_.tolerance * position_scale(d.q);
     const double acc_tol = options_.acceleration_tolerance * std::max(1.0, start_qdd_.lpNorm<Eigen::Infinity>());
     const bool tangents = !m.forces.empty();
     bool refactor = true;  // modified Newton, as in ALI3-P

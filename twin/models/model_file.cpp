@@ -27,6 +27,7 @@
 #include "twin/mbs/forces.hpp"
 #include "twin/mbs/model_builder.hpp"
 #include "twin/models/drivetrain.hpp"
+#include "twin/models/powertrain.hpp"
 #include "twin/models/wheel.hpp"
 #include "twin/road/crg.hpp"
 #include "twin/road/flat.hpp"
@@ -665,6 +666,11 @@ class Compiler {
       return VecExpr::fixed(v.normalized());
     }
     if (n.size() != 2) fail(n, what + " must be " + expected + ", got " + describe(n));
+    if (n[0].IsMap() || n[1].IsMap()) {  // a pair with body-fixed points: a direction of that body
+      const VecExpr a = location(n[0], what + " (first point of the pair)"), b = location(n[1], what + " (second point of the pair)");
+      if ((initial_value(b) - initial_value(a)).norm() < 1e-12) fail(n, what + ": the two points of the pair coincide");
+      return VecExpr(b).add(a, -Mat3::Identity());
+    }
     const PointId a = point(n[0], what + " (first point of the pair)");
     const PointId b = point(n[1], what + " (second point of the pair)");
     if (a.index == b.index) fail(n, what + ": the pair [" + n[0].Scalar() + ", " + n[1].Scalar() + "] names one point twice");
@@ -968,10 +974,11 @@ void Compiler::coordinates(const YAML::Node& s) {
     } else {
       const Fields f = fields(e.value, what, {"type", "points", "axis", "initial"});
       const auto pl = list(need(f, "points", "[A, B]: the distance is from A to B"), "'points' of " + what, 2, 2);
-      const PointId a = point(pl[0], "'points' of " + what), b = point(pl[1], "'points' of " + what);
-      if (a.index == b.index) fail(pl[1], what + ": the distance is between two different points");
+      if (pl[0].IsScalar() && pl[1].IsScalar() && pl[0].Scalar() == pl[1].Scalar())
+        fail(pl[1], what + ": the distance is between two different points");
+      const VecExpr a = location(pl[0], "'points' of " + what), b = location(pl[1], "'points' of " + what);
       std::optional<VecExpr> axis;
-      const Vec3 d = b_->point(b).position - b_->point(a).position;
+      const Vec3 d = initial_value(b) - initial_value(a);
       double value = d.norm();
       if (f.has("axis")) {
         axis = direction(f.get("axis"), "'axis' of " + what);
@@ -1013,8 +1020,8 @@ void Compiler::inputs(const YAML::Node& s) {
 }
 
 void Compiler::joints(const YAML::Node& s) {
-  static const Keys types = {"coincident", "revolute", "spherical", "point_on_line", "point_on_plane", "parallel",
-                             "perpendicular", "cylindrical", "prismatic", "universal"};
+  static const Keys types = {"coincident", "revolute", "spherical", "point_on_line", "point_on_plane", "link",
+                             "parallel", "perpendicular", "cylindrical", "prismatic", "universal"};
   for (const Entry& e : entries(s, "joints")) {
     Context ctx(*this, e.line);
     const std::string what = "joint '" + e.name + "'";
@@ -1051,12 +1058,22 @@ void Compiler::joints(const YAML::Node& s) {
     } else if (type == "point_on_line" || type == "point_on_plane") {
       const bool line_j = type == "point_on_line";
       const Fields f = fields(e.value, what, {"type", "point", line_j ? "direction" : "normal", "on"});
-      const PointId p = point(need(f, "point", "the point that slides"), "'point' of " + what);
-      const PointId on = point(need(f, "on", line_j ? "a point of the line" : "a point of the plane"), "'on' of " + what);
-      if (p.index == on.index) fail(f.get("on"), what + ": 'point' and 'on' are the same point");
+      const YAML::Node pn = need(f, "point", "the point that slides"), on_n = need(f, "on", line_j ? "a point of the line" : "a point of the plane");
+      if (pn.IsScalar() && on_n.IsScalar() && pn.Scalar() == on_n.Scalar()) fail(on_n, what + ": 'point' and 'on' are the same point");
+      const VecExpr p = location(pn, "'point' of " + what);
+      const VecExpr on = location(on_n, "'on' of " + what);
       const VecExpr d = line_j ? direction(need(f, "direction", "the line's direction"), "'direction' of " + what)
                                : direction(need(f, "normal", "the plane's normal"), "'normal' of " + what);
       guard(e.line, [&] { line_j ? b_->add_point_on_line(L, p, on, d) : b_->add_point_on_plane(L, p, on, d); });
+    } else if (type == "link") {
+      const Fields f = fields(e.value, what, {"type", "points", "length"});
+      const std::string pw = "'points' of " + what;
+      const auto pl = list(need(f, "points", "[A, B]: its two ends (point names or body-fixed points {body: B, at: [x, y, z]})"), pw, 2, 2);
+      const VecExpr a = location(pl[0], pw + " (first)"), b = location(pl[1], pw + " (second)");
+      double len = (initial_value(b) - initial_value(a)).norm();
+      if (f.has("length")) len = number(f.get("length"), "'length' of " + what);
+      if (!(len > 1e-9)) fail(f.has("length") ? f.get("length") : e.value, what + ": a link needs a positive length (its ends coincide initially)");
+      guard(e.line, [&] { b_->add_link(L, a, b, len); });
     } else if (type == "parallel" || type == "perpendicular") {
       const Fields f = fields(e.value, what, {"type", "directions"});
       const std::string dw = "'directions' of " + what;
@@ -1203,7 +1220,7 @@ std::array<int, 3> Compiler::load_inputs(const YAML::Node& n, const std::string&
 void Compiler::forces(const YAML::Node& s) {
   static const Keys types = {"spring_damper", "coordinate_spring_damper", "bushing", "friction",
                              "hard_stop",     "point_load",               "body_torque", "wheel",
-                             "speed_control"};
+                             "speed_control", "engine_gearbox",           "brake"};
   for (const Entry& entry : entries(s, "forces")) {
     Context ctx(*this, entry.line);
     const std::string what = "force '" + entry.name + "'";
@@ -1224,6 +1241,38 @@ void Compiler::forces(const YAML::Node& s) {
                                               "'rate' of " + what);
       const double gain = number_min(need(f, "gain", "N m s/rad"), "'gain' of " + what, 0.0, true);
       guard(e.line, [&] { twin::models::add_speed_control(*b_, e.name, cs, rate, gain); });
+      continue;
+    }
+    if (type == "engine_gearbox") {
+      const Fields f = fields(e.value, what, {"type", "coordinates", "throttle", "full_load", "drag", "idle_speed", "gear_ratios",
+                                              "final_drive", "efficiency", "upshift_speed", "downshift_speed"});
+      std::vector<CoordId> cs;
+      for (const YAML::Node& item : list(need(f, "coordinates", "the spin angles of the driven wheels (an open differential between them)"), "'coordinates' of " + what, 1))
+        cs.push_back(coord(item, "'coordinates' of " + what));
+      twin::models::EngineGearboxSpec sp;
+      sp.throttle = time_function(need(f, "throttle", "0..1 (a number, a time function or {type: input, input: NAME})"), "'throttle' of " + what);
+      need(f, "full_load", "a table engine speed (rad/s) -> full-throttle torque (N m)");
+      sp.full_load = *table(f, "full_load");
+      need(f, "drag", "a table engine speed (rad/s) -> closed-throttle drag torque (N m, >= 0)");
+      sp.drag = *table(f, "drag");
+      sp.idle_speed = number_min(need(f, "idle_speed", "rad/s"), "'idle_speed' of " + what, 0.0, true);
+      sp.gear_ratios = numbers(need(f, "gear_ratios", "[first, second, ...]: decreasing"), "'gear_ratios' of " + what);
+      sp.final_drive = number_min(need(f, "final_drive", "the differential's ratio"), "'final_drive' of " + what, 0.0, true);
+      sp.efficiency = opt_number(f, "efficiency", 1.0, 0.0);
+      sp.upshift_speed = number_min(need(f, "upshift_speed", "engine rad/s"), "'upshift_speed' of " + what, 0.0, true);
+      sp.downshift_speed = number_min(need(f, "downshift_speed", "engine rad/s"), "'downshift_speed' of " + what, 0.0, true);
+      guard(e.line, [&] { twin::models::add_engine_gearbox(*b_, e.name, cs, sp); });
+      continue;
+    }
+    if (type == "brake") {
+      const Fields f = fields(e.value, what, {"type", "coordinate", "pressure", "gain", "stiffness", "damping"});
+      const CoordId c = coord(need(f, "coordinate", "the wheel spin angle it brakes"), "'coordinate' of " + what);
+      twin::models::BrakeSpec sp;
+      sp.pressure = time_function(need(f, "pressure", "the brake line pressure (a number, a time function or {type: input, input: NAME})"), "'pressure' of " + what);
+      sp.gain = number_min(need(f, "gain", "N m of friction torque per unit of pressure"), "'gain' of " + what, 0.0, true);
+      sp.stiffness = number_min(need(f, "stiffness", "N m/rad, the pads' hold while the disc sticks"), "'stiffness' of " + what, 0.0, true);
+      sp.damping = opt_number(f, "damping", 0.0, 0.0);
+      guard(e.line, [&] { twin::models::add_brake(*b_, e.name, c, sp); });
       continue;
     }
     const std::string& L = e.name;

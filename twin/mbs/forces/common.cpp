@@ -57,9 +57,18 @@ void add_jt_a_j(const LocalExpr& e, const Mat3& A, int cols, double* M) {
   const int d = e.dim;
   for (const auto& ti : e.terms) {
     for (const auto& tj : e.terms) {
+      double* m = M + ti.col * cols + tj.col;
+      if (ti.scalar && tj.scalar) {
+        // Body-fixed points are sums of s_k x_k: each block is s_i s_j A (a spring between
+        // two chassis and knuckle locations has 8 x 8 of them).
+        const double s = ti.s * tj.s;
+        for (int r = 0; r < d; ++r)
+          for (int c = 0; c < d; ++c) m[r * cols + c] += s * A(r, c);
+        continue;
+      }
       const Mat3 B = ti.coeff.transpose() * A * tj.coeff;
       for (int r = 0; r < d; ++r)
-        for (int c = 0; c < d; ++c) M[(ti.col + r) * cols + tj.col + c] += B(r, c);
+        for (int c = 0; c < d; ++c) m[r * cols + c] += B(r, c);
     }
   }
 }

@@ -1,0 +1,269 @@
+// The 14-DOF by-wire car (twin/models/bywire_car.yaml): static equilibrium, steady-state
+// cornering against the linear single-track model of the same parameters, parked on a
+// 10 % slope on its brakes, braking deceleration from the brake torques, and the
+// automatic gearbox keeping the engine in its band. The powertrain elements
+// (twin/models/powertrain.hpp) against their defining equations.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <Eigen/QR>
+
+#include "twin/mbs/integrator.hpp"
+#include "twin/models/model_file.hpp"
+#include "twin/models/powertrain.hpp"
+#include "twin/tire/tmeasy.hpp"
+#include "tests/unit/models_test_support.hpp"
+
+namespace twin::models {
+namespace {
+
+using mbs::Data;
+using mbs::Model;
+
+const std::string kFile = std::string(TWIN_SOURCE_DIR) + "/twin/models/bywire_car.yaml";
+const std::string kTire = std::string(TWIN_SOURCE_DIR) + "/twin/models/tires/tmeasy_155_80R13.yaml";
+constexpr double kMass = 830 + 4 * 30, kG = 9.81, kL = 2.30;
+const char* const kWheels[] = {"fl", "fr", "rl", "rr"};
+
+std::shared_ptr<const Model> car(const std::vector<std::string>& overrides) {
+  return std::make_shared<const Model>(load_model(kFile, overrides));
+}
+
+Eigen::Vector3d vec(const Model& m, const Eigen::VectorXd& v, const std::string& name) {
+  return {v[m.coordinate_index(name + ".x")], v[m.coordinate_index(name + ".y")], v[m.coordinate_index(name + ".z")]};
+}
+
+double tire_load(const Model& m, const Data& d, const char* w) {
+  return testing::element_force(m, d, std::string("tire_") + w)[2];
+}
+
+// Rolling straight at v on the cruise controller (the engine off), inputs from time
+// functions: steer as given (a table), no brake.
+std::vector<std::string> cruising(double v, const std::string& steer) {
+  const std::string V = std::to_string(v), W = std::to_string(v / 0.275);
+  return {"forces.engine.enabled=false", "forces.cruise.enabled=true", "forces.cruise.rate=" + std::to_string(v / 0.282),
+          "drivers.rack_fl={type: table, times: " + steer + "}", "drivers.rack_fr={type: table, times: " + steer + "}",
+          "initial={velocities: {O: [" + V + ", 0, 0], theta_fl: " + W + ", theta_fr: " + W + ", theta_rl: " + W +
+              ", theta_rr: " + W + "}}",
+          "forces.brake_fl.pressure=0", "forces.brake_fr.pressure=0", "forces.brake_rl.pressure=0",
+          "forces.brake_rr.pressure=0"};
+}
+
+struct StaticLoads {
+  double front = 0, rear = 0;
+};
+
+StaticLoads settle() {
+  const auto m = car({"forces.engine.throttle=0", "drivers.rack_fl=0", "drivers.rack_fr=0", "forces.brake_fl.pressure=0",
+                      "forces.brake_fr.pressure=0", "forces.brake_rl.pressure=0", "forces.brake_rr.pressure=0"});
+  const Data d = testing::run_model(m, m->solver.dt, 2.0);
+  return {tire_load(*m, d, "fl") + tire_load(*m, d, "fr"), tire_load(*m, d, "rl") + tire_load(*m, d, "rr")};
+}
+
+TEST(BywireCarModel, Has14DegreesOfFreedomAndSettlesWithTireLoadsEqualToTheWeight) {
+  const auto m = car({});
+  // nq minus the rank of Phi_q (the two rack drivers among its rows) = 6 chassis + 4
+  // suspensions + 4 wheel spins. Rank, not rows: each strut line's 3 cross-product rows
+  // have rank 2, and a wheel and its knuckle both hold their shared axle at unit length.
+  Data d0(*m);
+  mbs::EvalContext x;
+  x.q = d0.q.data();
+  x.qd = d0.qd.data();
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m->nc, m->nq);
+  int row = 0;
+  for (const auto& c : m->constraints) {
+    std::vector<double> phi(static_cast<std::size_t>(c->rows())), jac(static_cast<std::size_t>(c->rows() * c->cols()), 0.0);
+    c->evaluate(x, phi.data(), jac.data());
+    for (int r = 0; r < c->rows(); ++r, ++row)
+      for (int k = 0; k < c->cols(); ++k) J(row, c->dofs()[static_cast<std::size_t>(k)]) += jac[static_cast<std::size_t>(r * c->cols() + k)];
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(J);
+  qr.setThreshold(1e-10);
+  EXPECT_EQ(m->nq - qr.rank(), 14) << m->nq << " coordinates, " << m->nc << " constraint rows";
+  const StaticLoads s = settle();
+  const double weight = kMass * kG;
+  RecordProperty("front_N", std::to_string(s.front));
+  RecordProperty("rear_N", std::to_string(s.rear));
+  EXPECT_NEAR((s.front + s.rear) / weight, 1.0, 1e-3) << s.front << " + " << s.rear;
+  // 55 % on the front axle by the stated geometry, within what the unsprung masses move.
+  EXPECT_NEAR(s.front / (s.front + s.rear), 0.55, 0.01);
+}
+
+// r = v (delta_f - delta_r) / (L + K v^2), K = m / L ((b + nf) / Cf - (a - nr) / Cr): the
+// axle cornering stiffnesses and pneumatic trails n of the model's tire law at the settled
+// axle loads (the aligning torques move each axle's lateral force n behind it: at this
+// near-neutral balance they double the understeer gradient, 5 % of the gain at 20 m/s),
+// the road-wheel angles measured on the knuckles (the linkage, not the command).
+TEST(BywireCarModel, SteadyCorneringYawRateGainMatchesTheSingleTrackModel) {
+  const StaticLoads s = settle();
+  const double b = kL * s.front / (s.front + s.rear), a = kL - b;  // cog to front / rear axle
+  const tire::TmeasyModel tm = tire::load_tmeasy(kTire);
+  auto small_slip = [&](double fz) {
+    tire::TireInput in;
+    in.fz = fz;
+    in.vx = 10.0;
+    in.slip_given = true;
+    in.alpha = 1e-4;
+    return tire::tmeasy_steady(tm, in);
+  };
+  const auto of = small_slip(s.front / 2), orr = small_slip(s.rear / 2);
+  const double cf = -2 * of.fy / 1e-4, cr = -2 * orr.fy / 1e-4;
+  const double nf = -of.mz / of.fy, nr = -orr.mz / orr.fy;  // trails, m (the force acts n behind the patch)
+  RecordProperty("Cf_N_per_rad", std::to_string(cf));
+  RecordProperty("Cr_N_per_rad", std::to_string(cr));
+  RecordProperty("trails_m", std::to_string(nf) + " front, " + std::to_string(nr) + " rear");
+  EXPECT_GT(nf, 0.0);
+  EXPECT_GT(nr, 0.0);
+  for (const auto [v, steer] : {std::pair{10.0, 0.02}, std::pair{20.0, 0.006}}) {
+    const std::string rack = std::to_string(-0.13 * steer);
+    const auto m = car(cruising(v, "[0, 0.5, 1.5], values: [0, 0, " + rack + "]"));
+    const Data d = testing::run_model(m, m->solver.dt, 5.0);
+    const Eigen::Vector3d ux = vec(*m, d.q, "ux"), uy = vec(*m, d.q, "uy"), uz = vec(*m, d.q, "uz");
+    const double r = ux.cross(vec(*m, d.qd, "ux")).dot(uz);
+    auto steer_of = [&](const char* w) {
+      const Eigen::Vector3d k = vec(*m, d.q, std::string("k_") + w);
+      return std::atan2(k.dot(uy), k.dot(ux));
+    };
+    const double df = (steer_of("fl") + steer_of("fr")) / 2, dr = (steer_of("rl") + steer_of("rr")) / 2;
+    const double speed = vec(*m, d.qd, "O").norm();
+    const double K = kMass / kL * ((b + nf) / cf - (a - nr) / cr);
+    const double ref = speed * (df - dr) / (kL + K * speed * speed);
+    const std::string tag = std::to_string(int(v)) + "ms";
+    RecordProperty("yaw_rate_" + tag, std::to_string(r) + " ref " + std::to_string(ref));
+    RecordProperty("road_wheel_angles_" + tag, std::to_string(df) + " front, " + std::to_string(dr) + " rear");
+    EXPECT_NEAR(r / ref, 1.0, 0.05) << "v " << speed << " m/s: yaw rate " << r << " rad/s, single track " << ref;
+    EXPECT_LT(std::abs(speed * r), 0.15 * kG);  // low lateral acceleration
+    EXPECT_LT(std::abs(dr), 0.05 * df);         // the rear barely steers (no bump or roll steer by design)
+  }
+}
+
+// Parked on a 10 % slope (gravity tilted by atan 0.1 over a flat road) on 30 bar: the
+// brakes' stick state and the tires' stand-still state hold it.
+TEST(BywireCarModel, ParkedOnA10PercentSlopeCreepsLessThan1mmIn10s) {
+  const auto m = car({"gravity=[-9.81*sin(atan(0.1)), 0, -9.81*cos(atan(0.1))]", "forces.engine.throttle=0",
+                      "drivers.rack_fl=0", "drivers.rack_fr=0", "forces.brake_fl.pressure=30",
+                      "forces.brake_fr.pressure=30", "forces.brake_rl.pressure=30", "forces.brake_rr.pressure=30"});
+  double x_settled = 0, creep = 0;
+  testing::parked_creep(m, x_settled, creep);
+  EXPECT_LT(std::abs(creep), 1e-3);
+  EXPECT_LT(std::abs(x_settled), 0.05);  // it did not roll away before it settled
+}
+
+// 20 bar from 20 m/s, the engine off: deceleration = (brake torques / lever + rolling
+// resistance) / (mass + wheel spin inertias / lever^2), the lever being the wheel centre's
+// height (the contact point's distance from the axle).
+TEST(BywireCarModel, BrakingDecelerationFollowsFromTheBrakeTorques) {
+  const double p = 20;
+  std::vector<std::string> o = cruising(20.0, "[0, 1], values: [0, 0]");
+  o[1] = "forces.cruise.enabled=false";
+  for (const char* w : kWheels) o.push_back(std::string("forces.brake_") + w + ".pressure=" + std::to_string(p));
+  const auto m = car(o);
+  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
+  Data d(*m);
+  integ->initialize(d);
+  auto speed = [&] { return vec(*m, d.qd, "O").x(); };
+  double v1 = 0, lever = 0;
+  for (int i = 1; i <= 3000; ++i) {
+    ASSERT_TRUE(integ->step(d, 1e-3).converged);
+    if (i == 1000) {
+      v1 = speed();
+      for (const char* w : kWheels) lever += vec(*m, d.q, std::string("C_") + w).z() / 4;
+    }
+  }
+  const double decel = (v1 - speed()) / 2.0;
+  const tire::TmeasyModel tm = tire::load_tmeasy(kTire);
+  const double torque = 2 * 12 * p + 2 * 6 * p;
+  const double expected = (torque / lever + tm.rolling_resistance[0] * kMass * kG) / (kMass + 4 * 0.5 / (lever * lever));
+  RecordProperty("deceleration", std::to_string(decel) + " expected " + std::to_string(expected));
+  EXPECT_NEAR(decel / expected, 1.0, 0.03);
+}
+
+// Full throttle from rest for 12 s: once moving, the gearbox holds the engine between its
+// shift speeds (each upshift lands above the downshift speed); 0-100 km/h takes about
+// 12.5 s, in third gear.
+TEST(BywireCarModel, AutomaticGearboxKeepsTheEngineInItsBandUnderFullThrottle) {
+  const auto m = car({"forces.engine.throttle={type: table, times: [0, 0.5, 0.6], values: [0, 0, 1]}", "drivers.rack_fl=0",
+                      "drivers.rack_fr=0", "forces.brake_fl.pressure=0", "forces.brake_fr.pressure=0",
+                      "forces.brake_rl.pressure=0", "forces.brake_rr.pressure=0"});
+  const mbs::Force* engine = nullptr;
+  for (const auto& f : m->forces)
+    if (f->label() == "engine") engine = f.get();
+  ASSERT_NE(engine, nullptr);
+  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
+  Data d(*m);
+  integ->initialize(d);
+  const double ratios[] = {3.45, 1.95, 1.30, 0.97, 0.78}, rpm = std::numbers::pi / 30;
+  int top_gear = 0;
+  double max_engine = 0;
+  for (int i = 1; i <= 12000; ++i) {
+    ASSERT_TRUE(integ->step(d, 1e-3).converged);
+    const int gear = static_cast<int>(d.force_state[engine->state_offset()]);
+    top_gear = std::max(top_gear, gear);
+    const double w = (d.qd[m->coordinate_index("theta_rl")] + d.qd[m->coordinate_index("theta_rr")]) / 2;
+    const double engine_speed = w * ratios[gear] * 4.06;
+    max_engine = std::max(max_engine, engine_speed);
+    if (i > 3000) EXPECT_GT(engine_speed, 2000 * rpm) << "t " << d.t;
+  }
+  RecordProperty("top_gear", std::to_string(top_gear + 1));
+  RecordProperty("speed_12s", std::to_string(vec(*m, d.qd, "O").x()));
+  EXPECT_GE(top_gear + 1, 3);
+  EXPECT_LT(max_engine, 5500 * rpm * 1.01);  // an upshift within a step of the upshift speed
+}
+
+TEST(Powertrain, EngineTorqueFollowsTheFullLoadAndDragCurvesWithTheLaunchClutch) {
+  EngineGearboxSpec s;
+  const double rpm = std::numbers::pi / 30;
+  s.full_load = {{1000 * rpm, 3000 * rpm, 6000 * rpm}, {60, 90, 70}};
+  s.drag = {{1000 * rpm, 6000 * rpm}, {10, 30}};
+  s.idle_speed = 1000 * rpm;
+  s.gear_ratios = {3.0, 1.5};
+  s.final_drive = 4.0;
+  // First gear, 2000 rpm at the engine: the wheels turn at 2000 rpm / 12.
+  const double w2000 = 2000 * rpm / 12;
+  EXPECT_NEAR(engine_state(s, 0, w2000, 1.0).torque, 75.0, 1e-9);
+  EXPECT_NEAR(engine_state(s, 0, w2000, 0.0).torque, -14.0, 1e-9);
+  EXPECT_NEAR(engine_state(s, 0, w2000, 0.5).torque, 0.5 * 75.0 - 0.5 * 14.0, 1e-9);
+  EXPECT_NEAR(engine_state(s, 0, w2000, 1.0).speed, 2000 * rpm, 1e-9);
+  // Below idle the clutch slips: full-load torque at idle, drag faded towards stand-still.
+  EXPECT_NEAR(engine_state(s, 0, 0.0, 1.0).torque, 60.0, 1e-9);
+  EXPECT_NEAR(engine_state(s, 0, 0.0, 0.0).torque, 0.0, 1e-12);
+  EXPECT_NEAR(engine_state(s, 0, 500 * rpm / 12, 0.0).torque, -10.0 * 0.5, 1e-9);
+  // Held beyond the map's ends; the throttle clamped to [0, 1].
+  EXPECT_NEAR(engine_state(s, 0, 8000 * rpm / 12, 1.0).torque, 70.0, 1e-9);
+  EXPECT_NEAR(engine_state(s, 0, w2000, 2.0).torque, 75.0, 1e-9);
+  // Second gear: half the engine speed for the same wheels.
+  EXPECT_NEAR(engine_state(s, 1, 2 * w2000, 1.0).speed, 2000 * rpm, 1e-9);
+}
+
+TEST(Powertrain, SpecsThatCannotWorkAreRefusedNamingTheProblem) {
+  mbs::ModelBuilder b("p", 2);
+  EngineGearboxSpec s;
+  s.full_load = {{0, 1}, {1, 1}};
+  s.drag = {{0, 1}, {0, 0}};
+  s.idle_speed = 50;
+  s.gear_ratios = {3.0, 1.0};
+  s.final_drive = 4;
+  s.upshift_speed = 500;
+  s.downshift_speed = 200;  // 500 x 1/3 = 167 < 200: the box would hunt
+  EXPECT_THROW(
+      {
+        try {
+          add_engine_gearbox(b, "engine", {mbs::CoordId{0}}, s);
+        } catch (const mbs::ModelError& e) {
+          EXPECT_NE(std::string(e.what()).find("hunt"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      mbs::ModelError);
+  BrakeSpec br;
+  br.gain = 0;
+  br.stiffness = 1e4;
+  EXPECT_THROW(add_brake(b, "brake", mbs::CoordId{0}, br), mbs::ModelError);
+}
+
+}  // namespace
+}  // namespace twin::models
