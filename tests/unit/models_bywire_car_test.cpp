@@ -118,7 +118,7 @@ TEST(BywireCarModel, SteadyCorneringYawRateGainMatchesTheSingleTrackModel) {
   RecordProperty("trails_m", std::to_string(nf) + " front, " + std::to_string(nr) + " rear");
   EXPECT_GT(nf, 0.0);
   EXPECT_GT(nr, 0.0);
-  for (const auto [v, steer] : {std::pair{10.0, 0.02}, std::pair{20.0, 0.006}}) {
+  for (const auto& [v, steer] : {std::pair{10.0, 0.02}, std::pair{20.0, 0.006}}) {
     const std::string rack = std::to_string(-0.13 * steer);
     const auto m = car(cruising(v, "[0, 0.5, 1.5], values: [0, 0, " + rack + "]"));
     const Data d = testing::run_model(m, m->solver.dt, 5.0);
@@ -206,7 +206,9 @@ TEST(BywireCarModel, AutomaticGearboxKeepsTheEngineInItsBandUnderFullThrottle) {
     const double w = (d.qd[m->coordinate_index("theta_rl")] + d.qd[m->coordinate_index("theta_rr")]) / 2;
     const double engine_speed = w * ratios[gear] * 4.06;
     max_engine = std::max(max_engine, engine_speed);
-    if (i > 3000) EXPECT_GT(engine_speed, 2000 * rpm) << "t " << d.t;
+    if (i > 3000) {
+      EXPECT_GT(engine_speed, 2000 * rpm) << "t " << d.t;
+    }
   }
   RecordProperty("top_gear", std::to_string(top_gear + 1));
   RecordProperty("speed_12s", std::to_string(vec(*m, d.qd, "O").x()));
