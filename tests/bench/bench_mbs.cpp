@@ -4,11 +4,18 @@
 // second on one core; iters and factors the mean Newton iterations and numeric
 // factorizations per step. Models: the shipped five-bar and Andrews examples, and the
 // IFToMM N-four-bar built here for N = 10, 40, 160 (the shipped n_four_bar_40.yaml is the
-// same mechanism, from examples/models/gen_n_four_bar.sh).
+// same mechanism, from examples/models/gen_n_four_bar.sh). Vehicles (twin/models): the
+// 14-DOF car at dt = 1 ms straight at 20 m/s and cornering at 10 m/s on a flat road, and
+// straight at 20 m/s on a 100 000-triangle mesh (written here to a temporary OBJ file);
+// the scooter at the seed study's 1/25600 s over the step track; the 1/10 car at 1 ms.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
+#include <vector>
 
 #include "twin/mbs/integrator.hpp"
 #include "twin/mbs/model_builder.hpp"
@@ -42,6 +49,45 @@ std::shared_ptr<const Model> n_four_bar(int n) {
   }
   b.set_initial_velocity(b.point_coord(top[0], 0), 1.0);
   return std::make_shared<const Model>(b.build());
+}
+
+std::shared_ptr<const Model> vehicle(const std::string& file, const std::vector<std::string>& overrides) {
+  return std::make_shared<const Model>(
+      twin::models::load_model(std::string(TWIN_SOURCE_DIR) + "/twin/models/" + file, overrides));
+}
+
+// The car cruising at v (its speed controller on, the engine off), the rack at `rack` m.
+std::vector<std::string> car_cruising(double v, double rack, const std::string& road = "") {
+  const std::string V = std::to_string(v), W = std::to_string(v / 0.275);
+  std::vector<std::string> o = {"forces.engine.enabled=false", "forces.cruise.enabled=true",
+                                "forces.cruise.rate=" + std::to_string(v / 0.282), "drivers.rack_fl=" + std::to_string(rack),
+                                "drivers.rack_fr=" + std::to_string(rack),
+                                "initial={velocities: {O: [" + V + ", 0, 0], theta_fl: " + W + ", theta_fr: " + W +
+                                    ", theta_rl: " + W + ", theta_rr: " + W + "}}"};
+  for (const char* w : {"fl", "fr", "rl", "rr"}) o.push_back(std::string("forces.brake_") + w + ".pressure=0");
+  if (!road.empty()) o.push_back("road=" + road);
+  return o;
+}
+
+// 100 000 triangles: a strip 150 m x 6 m (y from -3 to 3) of 1000 x 50 cells, each two
+// triangles, with a 2 mm undulation.
+std::string mesh_file() {
+  const auto path = std::filesystem::temp_directory_path() / "twin_bench_mesh_100k.obj";
+  if (std::filesystem::exists(path)) return path.string();
+  std::ofstream out(path);
+  const int nx = 1000, ny = 50;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      const double x = -10.0 + 0.15 * i, y = -3.0 + 0.12 * j;
+      out << "v " << x << ' ' << y << ' ' << 0.002 * std::sin(0.9 * x) * std::cos(1.3 * y) << '\n';
+    }
+  auto id = [&](int i, int j) { return j * (nx + 1) + i + 1; };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      out << "f " << id(i, j) << ' ' << id(i + 1, j) << ' ' << id(i + 1, j + 1) << '\n';
+      out << "f " << id(i, j) << ' ' << id(i + 1, j + 1) << ' ' << id(i, j + 1) << '\n';
+    }
+  return path.string();
 }
 
 void run(benchmark::State& state, const std::shared_ptr<const Model>& m, Formulation f, double dt,
@@ -84,6 +130,22 @@ void NFourBar(benchmark::State& s, Formulation f) {
   run(s, n_four_bar(static_cast<int>(s.range(0))), f, 1e-3, f == Formulation::matrix_r ? 0.6 : 20.0);
 }
 
+void CarStraight20(benchmark::State& s) { run(s, vehicle("bywire_car.yaml", car_cruising(20, 0)), Formulation::ali3p, 1e-3, 5.0); }
+void CarCornering10(benchmark::State& s) {
+  run(s, vehicle("bywire_car.yaml", car_cruising(10, -0.13 * 0.02)), Formulation::ali3p, 1e-3, 5.0);
+}
+void CarMeshStraight20(benchmark::State& s) {
+  run(s, vehicle("bywire_car.yaml", car_cruising(20, 0, "{type: mesh, file: " + mesh_file() + "}")), Formulation::ali3p,
+      1e-3, 5.0);
+}
+void ScooterTrack(benchmark::State& s) { run(s, vehicle("scooter.yaml", {}), Formulation::ali3p, 1.0 / 25600, 1.5); }
+void F1tenth(benchmark::State& s) { run(s, vehicle("f1tenth.yaml", {}), Formulation::ali3p, 1e-3, 5.0); }
+
+BENCHMARK(CarStraight20)->Unit(benchmark::kMicrosecond);
+BENCHMARK(CarCornering10)->Unit(benchmark::kMicrosecond);
+BENCHMARK(CarMeshStraight20)->Unit(benchmark::kMicrosecond);
+BENCHMARK(ScooterTrack)->Unit(benchmark::kMicrosecond);
+BENCHMARK(F1tenth)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(FiveBar, ali3p, Formulation::ali3p);
 BENCHMARK_CAPTURE(FiveBar, matrixr, Formulation::matrix_r);
 BENCHMARK_CAPTURE(FiveBar, penalty, Formulation::penalty);
