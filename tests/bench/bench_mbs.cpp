@@ -6,7 +6,8 @@
 // IFToMM N-four-bar built here for N = 10, 40, 160 (the shipped n_four_bar_40.yaml is the
 // same mechanism, from examples/models/gen_n_four_bar.sh). Vehicles (twin/models): the
 // 14-DOF car at dt = 1 ms straight at 20 m/s and cornering at 10 m/s on a flat road, and
-// straight at 20 m/s on a 100 000-triangle mesh (written here to a temporary OBJ file);
+// straight at 20 m/s on a 100 000-triangle mesh (written here to a temporary OBJ file),
+// with the tangent-plane and with the four-sphere contact;
 // the scooter at the seed study's 1/25600 s over the step track; the 1/10 car at 1 ms.
 #include <benchmark/benchmark.h>
 
@@ -138,12 +139,18 @@ void CarMeshStraight20(benchmark::State& s) {
   run(s, vehicle("bywire_car.yaml", car_cruising(20, 0, "{type: mesh, file: " + mesh_file() + "}")), Formulation::ali3p,
       1e-3, 5.0);
 }
+void CarMeshFourSpheres20(benchmark::State& s) {
+  std::vector<std::string> o = car_cruising(20, 0, "{type: mesh, file: " + mesh_file() + "}");
+  for (const char* w : {"fl", "fr", "rl", "rr"}) o.push_back(std::string("forces.tire_") + w + ".contact=four_spheres");
+  run(s, vehicle("bywire_car.yaml", o), Formulation::ali3p, 1e-3, 5.0);
+}
 void ScooterTrack(benchmark::State& s) { run(s, vehicle("scooter.yaml", {}), Formulation::ali3p, 1.0 / 25600, 1.5); }
 void F1tenth(benchmark::State& s) { run(s, vehicle("f1tenth.yaml", {}), Formulation::ali3p, 1e-3, 5.0); }
 
 BENCHMARK(CarStraight20)->Unit(benchmark::kMicrosecond);
 BENCHMARK(CarCornering10)->Unit(benchmark::kMicrosecond);
 BENCHMARK(CarMeshStraight20)->Unit(benchmark::kMicrosecond);
+BENCHMARK(CarMeshFourSpheres20)->Unit(benchmark::kMicrosecond);
 BENCHMARK(ScooterTrack)->Unit(benchmark::kMicrosecond);
 BENCHMARK(F1tenth)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(FiveBar, ali3p, Formulation::ali3p);

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -214,6 +216,48 @@ TEST(BywireCarModel, AutomaticGearboxKeepsTheEngineInItsBandUnderFullThrottle) {
   RecordProperty("speed_12s", std::to_string(vec(*m, d.qd, "O").x()));
   EXPECT_GE(top_gear + 1, 3);
   EXPECT_LT(max_engine, 5500 * rpm * 1.01);  // an upshift within a step of the upshift speed
+}
+
+// Four spheres per tire on a flat two-triangle mesh: the loads still sum to the weight,
+// and the car sits lower than on the tangent-plane contact by rho (1 - cos phi), rho =
+// R - r_s (the spheres touch the tire's circle at +-phi, not under the centre).
+TEST(BywireCarModel, FourSphereContactOnAMeshCarriesTheWeightAndSitsLowerByTheSphereGeometry) {
+  const auto mesh = std::filesystem::temp_directory_path() / "twin_test_flat_mesh.obj";
+  {
+    std::ofstream out(mesh);
+    out << "v -5 -3 0\nv 5 -3 0\nv 5 3 0\nv -5 3 0\nf 1 2 3\nf 1 3 4\n";
+  }
+  auto settled = [&](const std::string& contact) {
+    std::vector<std::string> o = {"forces.engine.throttle=0", "drivers.rack_fl=0", "drivers.rack_fr=0",
+                                  "road={type: mesh, file: " + mesh.string() + "}"};
+    for (const char* w : kWheels) {
+      o.push_back(std::string("forces.brake_") + w + ".pressure=0");
+      o.push_back(std::string("forces.tire_") + w + ".contact=" + contact);
+    }
+    const auto m = car(o);
+    const Data d = testing::run_model(m, m->solver.dt, 2.0);
+    double load = 0, z = 0;
+    for (const char* w : kWheels) {
+      load += tire_load(*m, d, w);
+      z += vec(*m, d.q, std::string("C_") + w).z() / 4;
+    }
+    return std::pair{load, z};
+  };
+  const auto [load_ring, z_ring] = settled("ring");
+  const auto [load_spheres, z_spheres] = settled("four_spheres");
+  const double rho = 0.289 - 0.289 / 2, phi = 10.0 * std::numbers::pi / 180;
+  RecordProperty("wheel_centre_drop_mm", std::to_string(1e3 * (z_ring - z_spheres)) + " expected " +
+                                             std::to_string(1e3 * rho * (1 - std::cos(phi))));
+  EXPECT_NEAR(load_ring / (kMass * kG), 1.0, 1e-3);
+  EXPECT_NEAR(load_spheres / (kMass * kG), 1.0, 1e-3);
+  EXPECT_NEAR((z_ring - z_spheres) / (rho * (1 - std::cos(phi))), 1.0, 0.05);
+  // Not on a road without triangles.
+  try {
+    car({"forces.tire_fl.contact=four_spheres"});
+    ADD_FAILURE() << "four_spheres accepted on a flat road";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("four_spheres contact needs a triangle-mesh road"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Powertrain, EngineTorqueFollowsTheFullLoadAndDragCurvesWithTheLaunchClutch) {

@@ -1483,7 +1483,8 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
   const Fields f = planar ? fields(e.value, what, {"type", "centre", "rim", "radius", "stiffness", "damping", "tire",
                                                    "rolling_resistance", "road_y", "contact"})
                           : fields(e.value, what, {"type", "centre", "axle", "rim", "radius", "stiffness", "damping",
-                                                   "tire", "rolling_resistance"});
+                                                   "tire", "rolling_resistance", "contact", "sphere_radius", "sphere_angle",
+                                                   "sphere_track"});
   const PointId c = point(need(f, "centre", "the wheel centre, a point of the wheel body"), "'centre' of " + what);
   std::optional<PointId> r;
   std::optional<VectorId> axle, rim;
@@ -1501,9 +1502,18 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
   sp.rolling_resistance = opt_number(f, "rolling_resistance", 0.0, 0.0);
   sp.road_y = opt_number(f, "road_y", 0.0);
   if (f.has("contact")) {
-    const std::string c = scalar(f.get("contact"), "'contact' of " + what, "ring or point");
-    if (c != "ring" && c != "point") fail(f.get("contact"), what + ": 'contact' must be ring or point, got '" + c + "'");
-    sp.contact = c == "ring" ? twin::models::Contact::ring : twin::models::Contact::point;
+    const std::string known = planar ? "ring or point" : "ring (the tangent plane under the centre) or four_spheres (a mesh road)";
+    const std::string c = scalar(f.get("contact"), "'contact' of " + what, known);
+    if (planar ? (c != "ring" && c != "point") : (c != "ring" && c != "four_spheres"))
+      fail(f.get("contact"), what + ": 'contact' must be " + known + ", got '" + c + "'");
+    sp.contact = c == "ring" ? twin::models::Contact::ring : c == "point" ? twin::models::Contact::point : twin::models::Contact::four_spheres;
+    if (c == "four_spheres" && !std::dynamic_pointer_cast<const twin::road::MeshSurface>(road_))
+      fail(f.get("contact"), what + ": four_spheres contact needs a triangle-mesh road (road: {type: mesh, file: ...})");
+  }
+  if (!planar) {
+    sp.sphere_radius = opt_number(f, "sphere_radius", 0.0, 0.0);
+    sp.sphere_angle = opt_number(f, "sphere_angle", sp.sphere_angle, 0.0);
+    sp.sphere_track = opt_number(f, "sphere_track", 0.0, 0.0);
   }
   sp.road = road_;
   if (f.has("tire")) {

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "twin/road/mesh.hpp"
 #include "twin/road/profile.hpp"
 
 namespace twin::models {
@@ -123,7 +124,9 @@ using V3 = Eigen::Vector3d;
 
 class SpatialWheel final : public mbs::Force {
  public:
-  SpatialWheel(WheelSpec s) : s_(std::move(s)) {}
+  SpatialWheel(WheelSpec s) : s_(std::move(s)) {
+    if (s_.contact == Contact::four_spheres) mesh_ = dynamic_cast<const road::MeshSurface*>(s_.road.get());
+  }
 
   // TMeasy keeps its contact-patch deflection (xe, ye) as the element's state.
   int state_size() const override { return s_.tire.tmeasy ? 2 : 0; }
@@ -150,21 +153,67 @@ class SpatialWheel final : public mbs::Force {
     const V3 vc = vec(x.qd, 0), de = vec(x.qd, 6);
     const auto road = s_.road->query(c.x(), c.y());
     if (!road) no_road(label_, c.x(), c.y());
-    const V3 n = road->normal;
+    const auto add = [](double* M9, const double* w, int n9, double k) {
+      for (int i = 0; i < n9; ++i)
+        for (int j = 0; j < n9; ++j) M9[i * 9 + j] += k * w[i] * w[j];
+    };
+    // The normal contact: load fn, frame (n, xc, yc, zw), contact point P = C + pc, the
+    // normal force fnv and its moment about C.
+    V3 n = road->normal;
+    double fn = 0.0;
+    V3 fnv = V3::Zero(), mn = V3::Zero(), pc = V3::Zero();
+    if (mesh_) {  // four spheres
+      V3 x0 = a.cross(n);
+      if (x0.norm() < 1e-6)
+        throw std::runtime_error("wheel '" + label_ + "': the axle is normal to the road at t = " + num(x.t) + " s");
+      x0.normalize();
+      const V3 z0 = x0.cross(a);
+      const double rs = sphere_radius(), rho = s_.radius - rs, half = 0.5 * sphere_track();
+      const double ks = s_.stiffness / 4, cs = s_.damping / 4;
+      V3 psum = V3::Zero();
+      for (int i = 0; i < 4; ++i) {
+        const double phi = (i & 1 ? 1.0 : -1.0) * s_.sphere_angle;
+        const V3 sc = c + rho * (std::sin(phi) * x0 - std::cos(phi) * z0) + (i & 2 ? half : -half) * a;
+        const auto hit = mesh_->closest_point(sc, rs);
+        if (!hit || !(hit->distance > 1e-12)) continue;
+        const V3 nk = (sc - hit->point) / hit->distance;
+        const double fk = ks * (rs - hit->distance) - cs * vc.dot(nk);
+        if (!(fk > 0.0)) continue;
+        fn += fk;
+        fnv += fk * nk;
+        mn += (hit->point - c).cross(fk * nk);
+        psum += fk * (hit->point - c);
+        const double nn[3] = {nk.x(), nk.y(), nk.z()};
+        if (K) add(K, nn, 3, ks);
+        if (C) add(C, nn, 3, cs);
+      }
+      if (!(fn > 0.0)) return;
+      n = fnv.normalized();
+      pc = psum / fn;
+    }
     V3 xc = a.cross(n);
     const double xn = xc.norm();
     if (xn < 1e-6)
       throw std::runtime_error("wheel '" + label_ + "': the axle is normal to the road at t = " + num(x.t) + " s");
     xc /= xn;
     const V3 yc = n.cross(xc), zw = xc.cross(a);
-    const double h = (c.z() - road->z) * n.z();  // C above the tangent plane through (xc, yc, z)
-    const double zn = zw.dot(n);
-    if (!(zn > 0.1)) return;  // wheel lying on its side: no rolling contact
-    const double dist = h / zn;
-    const double delta = s_.radius - dist;
-    if (!(delta > 0.0)) return;
-    const double fn = s_.stiffness * delta - s_.damping * vc.dot(n);
-    if (fn <= 0.0) return;
+    double dist = -pc.dot(zw);  // C's distance from the contact point along the wheel plane
+    if (!mesh_) {  // the tangent plane under C
+      const double h = (c.z() - road->z) * n.z();  // C above the tangent plane through (xc, yc, z)
+      const double zn = zw.dot(n);
+      if (!(zn > 0.1)) return;  // wheel lying on its side: no rolling contact
+      dist = h / zn;
+      const double delta = s_.radius - dist;
+      if (!(delta > 0.0)) return;
+      fn = s_.stiffness * delta - s_.damping * vc.dot(n);
+      if (fn <= 0.0) return;
+      pc = -dist * zw;
+      fnv = fn * n;
+      mn = pc.cross(fnv);
+      const double nn[3] = {n.x(), n.y(), n.z()};
+      if (K) add(K, nn, 3, s_.stiffness);
+      if (C) add(C, nn, 3, s_.damping);
+    }
     const double omega = e.cross(de).dot(a);
     tire::TireInput in;
     in.fz = fn;
@@ -186,8 +235,9 @@ class SpatialWheel final : public mbs::Force {
     }
     else o.my = -s_.rolling_resistance * fn * s_.radius * std::tanh(omega / 0.01);
     if (!s_.tire.empty() && o.my == 0.0) o.my = -s_.rolling_resistance * fn * s_.radius * std::tanh(omega / 0.01);
-    const V3 F = o.fx * xc + o.fy * yc + fn * n;
-    const V3 M = (-dist * zw).cross(F) + o.mz * n + o.my * yc;
+    const V3 ft = o.fx * xc + o.fy * yc;  // tangential, at P
+    const V3 F = fnv + ft;
+    const V3 M = mn + pc.cross(ft) + o.mz * n + o.my * yc;
     if (!F.allFinite() || !M.allFinite())
       throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
                                " s (Fn " + num(fn) + " N, Fx " + num(o.fx) + " N, Fy " + num(o.fy) + " N)");
@@ -198,17 +248,11 @@ class SpatialWheel final : public mbs::Force {
       Q[3 + k] += qa[k];
       Q[6 + k] += qe[k];
     }
-    // Tangents (symmetric): radial spring and damper along n at C; the lateral slip
-    // damping along y at C; the longitudinal slip damping along w = (x on C, -dist a x e
-    // on the rim vector), the direction its force and its slip velocity both move along.
-    const auto add = [](double* M9, const double* w, int n9, double k) {
-      for (int i = 0; i < n9; ++i)
-        for (int j = 0; j < n9; ++j) M9[i * 9 + j] += k * w[i] * w[j];
-    };
-    const double nn[3] = {n.x(), n.y(), n.z()};
-    if (K) add(K, nn, 3, s_.stiffness);
+    // Tangents (symmetric): radial springs and dampers along their normals at C (above);
+    // the lateral slip damping along y at C; the longitudinal slip damping along w = (x on
+    // C, -dist a x e on the rim vector), the direction its force and its slip velocity
+    // both move along.
     if (C) {
-      add(C, nn, 3, s_.damping);
       const double ky = -o.d_dvy.fy;
       if (ky > 0.0) {
         const double yy[3] = {yc.x(), yc.y(), yc.z()};
@@ -224,7 +268,10 @@ class SpatialWheel final : public mbs::Force {
   }
 
  private:
+  double sphere_radius() const { return s_.sphere_radius > 0.0 ? s_.sphere_radius : 0.5 * s_.radius; }
+  double sphere_track() const { return s_.sphere_track > 0.0 ? s_.sphere_track : 0.3 * s_.radius; }
   WheelSpec s_;
+  const road::MeshSurface* mesh_ = nullptr;  // four-sphere contact: the road's mesh
 };
 
 void check_spec(const std::string& what, const WheelSpec& s) {
@@ -326,6 +373,17 @@ void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::Poin
     throw ModelError(what + ": the centre, axle and rim vector must be moving entities of the wheel body");
   if (std::abs(va.direction.dot(ve.direction)) > 1e-6)
     throw ModelError(what + ": the rim vector must be perpendicular to the axle");
+  if (s.contact == Contact::point) throw ModelError(what + ": contact 'point' is for planar wheels (spatial: ring or four_spheres)");
+  if (s.contact == Contact::four_spheres) {
+    if (!dynamic_cast<const road::MeshSurface*>(s.road.get()))
+      throw ModelError(what + ": four_spheres contact needs a triangle-mesh road (road: {type: mesh, file: ...})");
+    if (!(s.sphere_radius >= 0.0 && s.sphere_radius < s.radius))
+      throw ModelError(what + ": sphere_radius must be below the wheel radius, got " + num(s.sphere_radius));
+    if (!(s.sphere_angle >= 0.0 && s.sphere_angle < 1.2))
+      throw ModelError(what + ": sphere_angle must be in [0, 1.2) rad, got " + num(s.sphere_angle));
+    if (!(s.sphere_track >= 0.0 && s.sphere_track < 2.0 * s.radius))
+      throw ModelError(what + ": sphere_track must be in [0, 2 R), got " + num(s.sphere_track));
+  }
   std::vector<int> dofs;
   for (int k = 0; k < 3; ++k) dofs.push_back(b.point_coord(centre, k).index);
   for (int k = 0; k < 3; ++k) dofs.push_back(b.vector_coord(axle, k).index);

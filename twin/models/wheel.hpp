@@ -38,6 +38,18 @@
 // acts at P, the aligning moment about n, the rolling resistance about y. Generalized
 // forces: F on C, and the moment M about C through the body's rotation,
 // Q_a = M x a, Q_e = (M . a)(a x e).
+// Contact::four_spheres (spatial wheels on a triangle-mesh road, as the seed car model):
+// four spheres of radius r_s around the contact patch, their centres in the wheel's
+// non-spinning frame at rho = R - r_s from C, at +-sphere_angle fore and aft of straight
+// down (so each sphere touches the tire's outer circle there) and +-sphere_track/2 along
+// the axle. Each is a radial spring-damper of stiffness/4 and damping/4 against the
+// mesh's closest point (MeshSurface::closest_point): a wheel straddling a triangle edge
+// or a step feels the mean of the surfaces under its patch instead of the one triangle
+// under its centre. On flat ground the four deflect R (1 - cos sphere_angle) - r_s (1 -
+// cos sphere_angle) = rho (1 - cos sphere_angle) less than the single-point contact (2.2
+// mm for the defaults on a 0.289 m wheel), so the wheel sits that much lower. The tire law
+// takes the sum of their normal forces as its load, the load-weighted mean normal for its
+// frame, the load-weighted mean contact point as P.
 //
 // Errors: the spec is checked when the element is added (ModelError naming the label);
 // during a run a wheel over no road (the surface answers "no road" under it) throws
@@ -60,7 +72,7 @@ struct TireLaw {
   bool empty() const { return !magic_formula && !tmeasy; }
 };
 
-enum class Contact { ring, point };
+enum class Contact { ring, point, four_spheres };
 
 struct WheelSpec {
   double radius = 0.0;              // m, unloaded radius of the contact ring (> 0)
@@ -68,13 +80,17 @@ struct WheelSpec {
   double damping = 0.0;             // N s/m, radial (>= 0)
   double rolling_resistance = 0.0;  // -, f_r when the tire law gives no My (My = f_r Fn R)
   double road_y = 0.0;              // m, planar wheels: the road's lateral coordinate of the wheel's track
-  Contact contact = Contact::ring;  // planar wheels (spatial ones use the tangent plane)
+  Contact contact = Contact::ring;  // planar: ring | point; spatial: ring (= tangent plane) | four_spheres
+  double sphere_radius = 0.0;       // four_spheres: m (0: R / 2)
+  double sphere_angle = 10.0 * 3.14159265358979323846 / 180.0;  // rad, fore and aft of straight down
+  double sphere_track = 0.0;        // m, lateral distance of the sphere pairs (0: 0.3 R)
   std::shared_ptr<const road::Surface> road;  // required
   TireLaw tire;                                // empty: no tangential force
 };
 
 // Adds a spatial wheel: centre point, axle and rim unit vectors of the wheel body (moving;
-// a perpendicular to e). road_y and contact are not used (tangent-plane contact).
+// a perpendicular to e). road_y is not used; contact is the tangent plane (ring) or
+// four_spheres (the road must then be a MeshSurface).
 void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
                        mbs::VectorId rim, const WheelSpec& spec);
 
