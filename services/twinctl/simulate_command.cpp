@@ -178,7 +178,7 @@ class InputTable {
       for (std::size_t r = 0; r < v.size(); ++r)
         if (v[r] < info.min || v[r] > info.max)
           throw InputProblem(path + ":" + std::to_string(lines_[r]) + ": column '" + info.name + "': " + fmt_g(v[r]) +
-                             (info.unit.empty() ? "" : " " + info.unit) + " is outside the input's declared range [" +
+                             (info.unit.empty() || info.unit == "1" ? "" : " " + info.unit) + " is outside the input's declared range [" +
                              fmt_g(info.min) + ", " + fmt_g(info.max) + "] (" + m.where() + ")");
     }
   }

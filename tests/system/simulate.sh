@@ -181,4 +181,22 @@ run_expect 2 "$out/car_bad.log" "$twinctl" simulate "$car" --inputs "$out/car_ba
 grep -q "car_bad.csv:3: column 'steer': 0.5 rad is outside the input's declared range \[-0.35, 0.35\]" "$out/car_bad.log" \
   || fail "out-of-range input not named"
 
+# 8. The 14-DOF by-wire car on its J-turn inputs (steer, throttle, brake from a file):
+# moving at 5 s, stopped again after the braking; a throttle above 1 refused.
+bywire="$(dirname "$scooter")/bywire_car.yaml"
+run_expect 0 "$out/bywire.log" "$twinctl" simulate "$bywire" --inputs "$(dirname "$scooter")/inputs/bywire_car_jturn.csv" \
+  --duration 14 --every 100 --columns out:cog.x,out:cog.y,out:velocity.x,out:velocity.y --out "$out/bywire.csv"
+grep -q "0 retries" "$out/bywire.log" || fail "by-wire car: steps were retried"
+row5=$(awk -F, 'NR > 1 && $1 + 0 >= 5 { print; exit }' "$out/bywire.csv")
+v5=$(echo "$row5" | cut -d, -f4)
+awk -v v="$v5" 'BEGIN { exit !(v > 5 && v < 12) }' || fail "by-wire car: vx at 5 s is $v5 m/s (expected 5..12)"
+vend=$(last "$out/bywire.csv" out:velocity.x)
+awk -v v="$vend" 'BEGIN { exit !(v < 0.05 && v > -0.05) }' || fail "by-wire car: not stopped at 14 s (vx $vend m/s)"
+yend=$(last "$out/bywire.csv" out:cog.y)
+awk -v y="$yend" 'BEGIN { exit !(y > 10) }' || fail "by-wire car: the J-turn did not turn left (y $yend m)"
+printf 't,steer,throttle,brake,speed\n0,0,0,0,0\n1,0,1.5,0,0\n' > "$out/bywire_bad.csv"
+run_expect 2 "$out/bywire_bad.log" "$twinctl" simulate "$bywire" --inputs "$out/bywire_bad.csv" --duration 1 --out "$out/x.csv"
+grep -q "bywire_bad.csv:3: column 'throttle': 1.5 is outside the input's declared range \[0, 1\]" "$out/bywire_bad.log" \
+  || { cat "$out/bywire_bad.log"; fail "out-of-range throttle not named"; }
+
 echo "simulate: all checks passed"
