@@ -70,7 +70,8 @@ TEST(BywireCarModel, Has14DegreesOfFreedomAndSettlesWithTireLoadsEqualToTheWeigh
   const auto m = car({});
   // nq minus the rank of Phi_q (the two rack drivers among its rows) = 6 chassis + 4
   // suspensions + 4 wheel spins. Rank, not rows: each strut line's 3 cross-product rows
-  // have rank 2, and a wheel and its knuckle both hold their shared axle at unit length.
+  // have rank 2. (A wheel and its knuckle share their axle: only one of them holds it at
+  // unit length, so 88 rows and rank 86.)
   Data d0(*m);
   mbs::EvalContext x;
   x.q = d0.q.data();
@@ -86,6 +87,7 @@ TEST(BywireCarModel, Has14DegreesOfFreedomAndSettlesWithTireLoadsEqualToTheWeigh
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(J);
   qr.setThreshold(1e-10);
   EXPECT_EQ(m->nq - qr.rank(), 14) << m->nq << " coordinates, " << m->nc << " constraint rows";
+  EXPECT_EQ(m->nc, 88);
   const StaticLoads s = settle();
   const double weight = kMass * kG;
   RecordProperty("front_N", std::to_string(s.front));

@@ -380,6 +380,21 @@ int ModelBuilder::add_planar_body(const std::string& name, const std::vector<Poi
   return static_cast<int>(bodies_.size()) - 1;
 }
 
+std::string ModelBuilder::expr_key(const VecExpr& e) {
+  std::vector<std::string> parts;
+  for (const auto& t : e.terms) {
+    std::ostringstream os;
+    os.precision(17);
+    os << (t.is_vector ? 'u' : 'p') << t.index << ':' << t.coeff(0, 0) << ',' << t.coeff(1, 1) << ',' << t.coeff(2, 2)
+       << ',' << t.coeff(0, 1) << ',' << t.coeff(1, 0);
+    parts.push_back(os.str());
+  }
+  std::sort(parts.begin(), parts.end());
+  std::string k;
+  for (const auto& p : parts) k += p + ";";
+  return k;
+}
+
 int ModelBuilder::add_spatial_body(const std::string& name, const std::vector<PointId>& pts,
                                    const std::vector<VectorId>& vecs, double mass, const Vec3& cog,
                                    const Mat3& inertia_cog, const std::string& where) {
@@ -419,11 +434,16 @@ int ModelBuilder::add_spatial_body(const std::string& name, const std::vector<Po
   const Mat3 Xi = X.inverse();
   const Vec3 o_ref = points_[pts[0].index].position;
 
-  // Rigid-body conditions on the basis: all dot products constant (6 equations).
+  // Rigid-body conditions on the basis: all dot products constant (6 equations), less
+  // those another body already holds (bodies sharing a unit vector, a wheel and its
+  // knuckle on their axle, would both hold it at unit length: a redundant row).
   for (size_t a = 0; a < 3; ++a)
     for (size_t b = a; b < 3; ++b) {
       const VecExpr& ea = cand[basis_idx[a]].e;
       const VecExpr& eb = cand[basis_idx[b]].e;
+      std::string ka = expr_key(ea), kb = expr_key(eb);
+      if (kb < ka) std::swap(ka, kb);
+      if (!rigid_dots_.insert(ka + "|" + kb).second) continue;
       ColumnMap cols;
       LocalExpr la = compile(ea, cols), lb = compile(eb, cols);
       const double value = X.col(static_cast<Eigen::Index>(a)).dot(X.col(static_cast<Eigen::Index>(b)));

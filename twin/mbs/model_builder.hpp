@@ -8,6 +8,7 @@
 // "five_bar.yaml:12") so the message names the file and line.
 #include <limits>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -162,6 +163,9 @@ class ModelBuilder {
   int add_coordinate(const std::string& name, CoordinateKind kind, double initial);
   void add_constraint(std::unique_ptr<Constraint> c, const std::string& label);
   void check_name(const std::string& name, const std::string& where) const;
+  // A text key of an expression's terms (for rigid_dots_).
+  static std::string expr_key(const VecExpr& e);
+  std::set<std::string> rigid_dots_;  // the spatial bodies' dot-product equations so far
   Vec3 value_at_initial(const VecExpr& e) const;
   void add_mass_block(const std::string& body, const std::vector<int>& dofs,
                       const Eigen::MatrixXd& M);
