@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -260,6 +261,42 @@ TEST(BywireCarModel, FourSphereContactOnAMeshCarriesTheWeightAndSitsLowerByTheSp
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("four_spheres contact needs a triangle-mesh road"), std::string::npos) << e.what();
   }
+}
+
+// A 3 cm step across the road at x = 3 m (a vertical wall in the mesh): the four spheres
+// meet its edge ahead of the wheel centre, so the front-left tire's load rises before
+// the centre is over the step; the tangent-plane contact feels it only once the centre
+// has crossed it (and then all at once).
+TEST(BywireCarModel, FourSpheresMeetAStepAheadOfTheWheelCentre) {
+  const auto mesh = std::filesystem::temp_directory_path() / "twin_test_step_mesh.obj";
+  {
+    std::ofstream out(mesh);
+    out << "v -5 -3 0\nv 3 -3 0\nv 3 3 0\nv -5 3 0\n"        // lower road
+        << "v 3 -3 0.03\nv 20 -3 0.03\nv 20 3 0.03\nv 3 3 0.03\n"  // upper road
+        << "f 1 2 3\nf 1 3 4\nf 5 6 7\nf 5 7 8\nf 2 5 8\nf 2 8 3\n";  // (the wall: 2 5 8 3)
+  }
+  auto first_rise = [&](const std::string& contact) {
+    std::vector<std::string> o = cruising(2.0, "[0, 1], values: [0, 0]");
+    o.push_back("road={type: mesh, file: " + mesh.string() + "}");
+    for (const char* w : kWheels) o.push_back(std::string("forces.tire_") + w + ".contact=" + contact);
+    const auto m = car(o);
+    auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
+    Data d(*m);
+    integ->initialize(d);
+    double fz0 = 0;
+    for (int i = 1; i <= 2000; ++i) {
+      if (!integ->step(d, 1e-3).converged) break;
+      const double fz = tire_load(*m, d, "fl"), x = vec(*m, d.q, "C_fl").x();
+      if (i == 200) fz0 = fz;
+      if (i > 200 && fz > 1.2 * fz0) return x;
+    }
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  const double x_spheres = first_rise("four_spheres"), x_plane = first_rise("ring");
+  RecordProperty("load_rise_at_centre_x_m", std::to_string(x_spheres) + " four spheres, " + std::to_string(x_plane) + " tangent plane");
+  EXPECT_LT(x_spheres, 3.0 - 0.05);
+  EXPECT_GT(x_spheres, 3.0 - 0.289);  // not before the tire itself could reach the edge
+  EXPECT_GE(x_plane, 2.999);
 }
 
 TEST(Powertrain, EngineTorqueFollowsTheFullLoadAndDragCurvesWithTheLaunchClutch) {
