@@ -94,16 +94,16 @@ class Ali3p final : public FormulationBase {
  private:
   // Mass-damping-stiffness orthogonal projections at the converged positions.
   void project(Data& d, double dt, const Eigen::VectorXd& alpha) {
-    const Model& m = *model_;
     const double h2 = dt * dt / 4.0;
     const EvalContext x = ctx(d, d.q, d.qd, d.t);
     sys_.eval_constraints(x, true);
     sys_.eval_time_terms(x);
     d.lambda += alpha.cwiseProduct(sys_.phi);  // the multipliers of the converged positions
-    const bool tangents = !m.forces.empty();
     // The projections need the leading matrix at the converged positions: with an older
-    // one the projected velocities satisfy an older Jacobian (error ~ update x velocity).
-    if (tangents) sys_.eval_forces(x, true);
+    // Jacobian the projected velocities satisfy that one (error ~ update x velocity). The
+    // force tangents K and C only weigh the projection (its metric W = M + dt/2 C +
+    // dt^2/4 K; any positive-definite W projects onto the same constraints): those of the
+    // step's last tangent evaluation serve, and spare evaluating every force again.
     sys_.assemble(1.0, dt / 2.0, h2, h2, alpha.data());
     int failed = -1;
     if (!sys_.factorize(&failed)) return;  // keep the unprojected values
