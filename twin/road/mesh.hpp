@@ -78,6 +78,8 @@ class MeshSurface final : public Surface {
     double m00, m01, m10, m11;  // inverse of the 2x2 x-y edge matrix (barycentric)
     double a, b, c;           // plane z = a x + b y + c
     double z_min, z_max;
+    double z0;                // first vertex, z
+    double bx0, by0, bx1, by1;  // x-y bounding box
     bool vertical;            // zero x-y area
     Eigen::Vector3d normal;   // unit, z >= 0
   };
