@@ -145,7 +145,11 @@ void CarMeshFourSpheres20(benchmark::State& s) {
   run(s, vehicle("bywire_car.yaml", o), Formulation::ali3p, 1e-3, 5.0);
 }
 void ScooterTrack(benchmark::State& s) { run(s, vehicle("scooter.yaml", {}), Formulation::ali3p, 1.0 / 25600, 1.5); }
-void F1tenth(benchmark::State& s) { run(s, vehicle("f1tenth.yaml", {}), Formulation::ali3p, 1e-3, 5.0); }
+// The 1/10 car cornering at 2 m/s (steer 0.05 rad, the ESC holding 2 m/s).
+void F1tenth(benchmark::State& s) {
+  run(s, vehicle("f1tenth.yaml", {"drivers.delta_fl=0.05", "drivers.delta_fr=0.05", "forces.drive.rate=2/0.0508"}),
+      Formulation::ali3p, 1e-3, 5.0);
+}
 
 BENCHMARK(CarStraight20)->Unit(benchmark::kMicrosecond);
 BENCHMARK(CarCornering10)->Unit(benchmark::kMicrosecond);
