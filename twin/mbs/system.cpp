@@ -102,7 +102,6 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
   jac_row_.clear();
   jac_dof_.clear();
   jac_leads_.clear();
-  jac_pair_c_.clear();
   jac_pair_slot_.clear();
   for (size_t i = 0; i < cslots_.size(); ++i) {
     const ConstraintSlot& cs = cslots_[i];
@@ -112,12 +111,11 @@ void System::build_pattern(LinearSolverKind kind, int dense_below) {
       for (int a = 0; a < cs.cols; ++a) {
         jac_row_.push_back(cs.row + r);
         jac_dof_.push_back(cs.dofs[a]);
-        const int begin = static_cast<int>(jac_pair_c_.size());
+        const int begin = static_cast<int>(jac_pair_slot_.size());
         for (int c = a; c < cs.cols; ++c) {
-          jac_pair_c_.push_back(first + c);
           jac_pair_slot_.push_back(slots[a * cs.cols + c]);
         }
-        jac_leads_.push_back({first + a, cs.row + r, begin, static_cast<int>(jac_pair_c_.size())});
+        jac_leads_.push_back({first + a, cs.row + r, begin, static_cast<int>(jac_pair_slot_.size())});
       }
     }
   }
@@ -306,11 +304,12 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
   if (cj != 0.0) {
     // J^T W J is symmetric: its upper triangle, one pair of entries of a row at a time.
     const double* J = jac_.data();
-    const int* pc = jac_pair_c_.data();
     const int* ps = jac_pair_slot_.data();
     for (const JacLead& l : jac_leads_) {
       const double wa = cj * (row_weight ? row_weight[l.row] : 1.0) * J[l.a];
-      for (int k = l.begin; k < l.end; ++k) values[ps[k]] += wa * J[pc[k]];
+      // The pair entries are the row's entries from column a on, contiguous in jac_.
+      const double* Jr = J + l.a - l.begin;
+      for (int k = l.begin; k < l.end; ++k) values[ps[k]] += wa * Jr[k];
     }
   }
   for (size_t i = 0; i < m_.forces.size(); ++i) {

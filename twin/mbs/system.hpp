@@ -88,10 +88,10 @@ class System {
   // Phi_q^T W Phi_q over pairs of Jacobian entries of one row: for each entry a of a row,
   // w[row] jac_[a] is formed once and multiplies the entries c >= a of the same row.
   struct JacLead {
-    int a, row, begin, end;  // pairs [begin, end) of jac_pair_c_ / jac_pair_slot_
+    int a, row, begin, end;  // pairs [begin, end) of jac_pair_slot_: jac_[a + k - begin] -> values[slot k]
   };
   std::vector<JacLead> jac_leads_;
-  std::vector<int> jac_pair_c_, jac_pair_slot_;  // jac_[c] -> values[slot]
+  std::vector<int> jac_pair_slot_;
   std::vector<int> jac_offset_;
   std::vector<double> jac_;
   std::vector<int> force_offset_;  // force i: cols x cols blocks in K_ and C_, cols in Qf_
