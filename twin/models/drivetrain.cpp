@@ -29,17 +29,22 @@ class SpeedControl final : public mbs::Force {
 
 }  // namespace
 
-void add_speed_control(mbs::ModelBuilder& b, const std::string& label, const std::vector<mbs::CoordId>& coords,
-                       const mbs::TimeFunction& rate, double gain) {
-  const std::string what = "speed control '" + label + "'";
+std::vector<int> coordinate_dofs(const std::vector<mbs::CoordId>& coords, const std::string& what) {
   if (coords.empty()) throw mbs::ModelError(what + ": no coordinates");
-  if (!(gain > 0.0) || !std::isfinite(gain)) throw mbs::ModelError(what + ": gain must be positive (N m s/rad)");
   std::set<int> seen;
   std::vector<int> dofs;
   for (const auto& c : coords) {
     if (!seen.insert(c.index).second) throw mbs::ModelError(what + ": a coordinate is listed twice");
     dofs.push_back(c.index);
   }
+  return dofs;
+}
+
+void add_speed_control(mbs::ModelBuilder& b, const std::string& label, const std::vector<mbs::CoordId>& coords,
+                       const mbs::TimeFunction& rate, double gain) {
+  const std::string what = "speed control '" + label + "'";
+  std::vector<int> dofs = coordinate_dofs(coords, what);
+  if (!(gain > 0.0) || !std::isfinite(gain)) throw mbs::ModelError(what + ": gain must be positive (N m s/rad)");
   auto f = std::make_unique<SpeedControl>(rate, gain);
   f->set_dofs(std::move(dofs));
   f->set_label(label);

@@ -14,6 +14,10 @@
 
 namespace twin::models {
 
+// The coordinates' indices, refusing an empty list or one named twice (ModelError
+// naming `what`): the check every drivetrain element makes of its spin coordinates.
+std::vector<int> coordinate_dofs(const std::vector<mbs::CoordId>& coords, const std::string& what);
+
 // gain in N m s/rad (> 0); rate: the commanded spin rate, rad/s (a time function or an
 // input). Throws ModelError on an empty or repeated coordinate list or a bad gain.
 void add_speed_control(mbs::ModelBuilder& b, const std::string& label, const std::vector<mbs::CoordId>& coords,

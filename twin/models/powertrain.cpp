@@ -1,8 +1,9 @@
 #include "twin/models/powertrain.hpp"
 
+#include "twin/models/drivetrain.hpp"
+
 #include <algorithm>
 #include <cmath>
-#include <set>
 
 namespace twin::models {
 namespace {
@@ -109,17 +110,6 @@ class Brake final : public mbs::Force {
   BrakeSpec s_;
 };
 
-std::vector<int> distinct_dofs(const std::vector<mbs::CoordId>& coords, const std::string& what) {
-  if (coords.empty()) throw mbs::ModelError(what + ": no coordinates");
-  std::set<int> seen;
-  std::vector<int> dofs;
-  for (const auto& c : coords) {
-    if (!seen.insert(c.index).second) throw mbs::ModelError(what + ": a coordinate is listed twice");
-    dofs.push_back(c.index);
-  }
-  return dofs;
-}
-
 bool positive(double v) { return v > 0.0 && std::isfinite(v); }
 
 }  // namespace
@@ -144,7 +134,7 @@ EngineState engine_state(const EngineGearboxSpec& s, int gear, double mean_wheel
 void add_engine_gearbox(mbs::ModelBuilder& b, const std::string& label, const std::vector<mbs::CoordId>& wheels,
                         const EngineGearboxSpec& spec) {
   const std::string what = "engine '" + label + "'";
-  std::vector<int> dofs = distinct_dofs(wheels, what);
+  std::vector<int> dofs = coordinate_dofs(wheels, what);
   spec.full_load.validate(what + " full_load");
   spec.drag.validate(what + " drag");
   if (!positive(spec.idle_speed)) throw mbs::ModelError(what + ": idle_speed must be positive (rad/s)");
@@ -176,7 +166,7 @@ void add_brake(mbs::ModelBuilder& b, const std::string& label, mbs::CoordId spin
   if (!positive(spec.stiffness)) throw mbs::ModelError(what + ": stiffness must be positive (N m/rad)");
   if (!(spec.damping >= 0.0) || !std::isfinite(spec.damping)) throw mbs::ModelError(what + ": damping must be >= 0");
   auto f = std::make_unique<Brake>(spec);
-  f->set_dofs(distinct_dofs({spin}, what));
+  f->set_dofs(coordinate_dofs({spin}, what));
   f->set_label(label);
   b.add_force(std::move(f));
 }
