@@ -891,7 +891,7 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
   auto* alpha = sim->add_option("--alpha", given->alpha,
                                 "penalty factor of ali3p and penalty, uniform over the constraint rows (default 0: per row, scaled by the mass and the row's Jacobian: ali3p dt^2/4 alpha |Phi_q row|^2 = 1e6 M, penalty alpha |Phi_q row|^2 = 1e8 M at dt >= 1 ms, rising as 1 ms / dt to 1e9 M at dt <= 0.1 ms)");
   auto* tol = sim->add_option("--tolerance", given->tolerance,
-                              "Newton stop: inf-norm of the coordinate update over max(1, inf-norm of q) (default 1e-10); penalty also requires 4/dt^2 x update < 1e-6 max(1, |qdd|); matrixr applies both to the estimated error left, theta/(1-theta) x update, theta the ratio of the last two updates");
+                              "Newton stop on the inf-norm of the coordinate update (default 1e-10), over max(1, the mechanism's extent: the largest spread of its moving points along an axis) for ali3p, over max(1, inf-norm of q) for penalty and matrixr; penalty also requires 4/dt^2 x update < 1e-6 max(1, |qdd|); matrixr applies both to the estimated error left, theta/(1-theta) x update, theta the ratio of the last two updates");
   auto* maxit = sim->add_option("--max-iterations", given->max_iterations,
                                 "Newton iterations per step before it counts as failed (default 25)");
   auto* xi = sim->add_option("--penalty-xi", given->xi, "penalty formulation: damping ratio (default 1)");

@@ -88,6 +88,57 @@ TEST(LinearSolvers, AgreeWithEigenCholesky) {
   }
 }
 
+// Natural coordinates come in triples (a point's or a vector's x, y, z) that couple to the
+// same coordinates: the supernodal factorization then works on dense blocks. A pattern of
+// 3 x 3 blocks (a block arrow with a band and random couplings), against Eigen.
+Problem make_block_problem(int blocks, unsigned seed) {
+  const Problem b = make_problem(blocks, seed, true);
+  std::mt19937 rng(seed + 1u);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Problem p;
+  p.n = 3 * blocks;
+  p.A = Eigen::MatrixXd::Zero(p.n, p.n);
+  for (int J = 0; J < blocks; ++J)
+    for (int k = b.colptr[static_cast<size_t>(J)]; k < b.colptr[static_cast<size_t>(J) + 1]; ++k) {
+      const int I = b.rowind[static_cast<size_t>(k)];
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) {
+          const int i = 3 * I + a, j = 3 * J + c;
+          if (i < j) p.A(i, j) = p.A(j, i) = u(rng);
+        }
+    }
+  for (int j = 0; j < p.n; ++j) {
+    p.colptr.push_back(static_cast<int>(p.rowind.size()));
+    for (int i = 0; i <= j; ++i)
+      if (i == j || p.A(i, j) != 0.0) p.rowind.push_back(i);
+  }
+  p.colptr.push_back(static_cast<int>(p.rowind.size()));
+  for (int j = 0; j < p.n; ++j) p.A(j, j) = p.A.row(j).cwiseAbs().sum() + 1.0;
+  return p;
+}
+
+TEST(LinearSolvers, BlockPatternsOfNaturalCoordinatesAgreeWithEigen) {
+  for (int blocks : {4, 30, 70}) {
+    const Problem p = make_block_problem(blocks, 11u + static_cast<unsigned>(blocks));
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(p.n, 2.0, -1.0);
+    const Eigen::VectorXd ref = p.A.llt().solve(b);
+    for (LinearSolverKind kind : {LinearSolverKind::sparse, LinearSolverKind::cholmod}) {
+      SCOPED_TRACE("blocks " + std::to_string(blocks) + ", kind " + std::to_string(static_cast<int>(kind)));
+      auto s = make_sparse_solver(kind, p.n, p.colptr, p.rowind);
+      fill(*s, p, false);
+      int failed = -2;
+      ASSERT_TRUE(s->factorize(&failed));
+      Eigen::VectorXd x(p.n);
+      s->solve(b.data(), x.data());
+      EXPECT_LT((x - ref).lpNorm<Eigen::Infinity>(), 1e-12 * ref.lpNorm<Eigen::Infinity>());
+      for (int k : {0, p.n / 2, p.n - 1}) {  // columns of the inverse
+        s->solve_unit(k, x.data(), p.n);
+        EXPECT_LT((p.A * x - Eigen::VectorXd::Unit(p.n, k)).lpNorm<Eigen::Infinity>(), 1e-12);
+      }
+    }
+  }
+}
+
 TEST(LinearSolvers, IndefiniteMatrixIsReportedWithAColumn) {
   const int n = 40;
   const Problem p = make_problem(n, 3u, false);

@@ -5,6 +5,7 @@
 // (twin/models/powertrain.hpp) against their defining equations.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,7 @@
 
 #include <Eigen/QR>
 
+#include "twin/mbs/data.hpp"
 #include "twin/mbs/integrator.hpp"
 #include "twin/models/model_file.hpp"
 #include "twin/models/powertrain.hpp"
@@ -185,6 +187,43 @@ TEST(BywireCarModel, BrakingDecelerationFollowsFromTheBrakeTorques) {
   const double expected = (torque / lever + tm.rolling_resistance[0] * kMass * kG) / (kMass + 4 * 0.5 / (lever * lever));
   RecordProperty("deceleration", std::to_string(decel) + " expected " + std::to_string(expected));
   EXPECT_NEAR(decel / expected, 1.0, 0.03);
+}
+
+// At 20 m/s the wheels spin at 70 rad/s: the rim vectors turn 0.07 rad per step and the
+// predictor misses them by (omega dt)^3 / 6. With the car's penalty_ratio (1e3) the
+// matrix factorized at a step's first iteration still serves its later iterations: one
+// factorization per step; the projections keep the velocity constraints to 1e-8; and the
+// path is that of a tightly converged full Newton run (1e-11, penalty 1e6) to 1 mm.
+TEST(BywireCarModel, OneFactorizationPerStepWithSpinningWheelsOnTheConvergedPath) {
+  const auto m = car(cruising(20.0, "[0, 1], values: [0, 0]"));
+  auto run = [&](const mbs::IntegratorOptions& o, long* factorizations, double* velocity_violation) {
+    auto integ = mbs::make_integrator(m, o);
+    Data d(*m);
+    integ->initialize(d);
+    for (int i = 0; i < 2000; ++i) {
+      const mbs::StepReport r = integ->step(d, 1e-3);
+      EXPECT_TRUE(r.converged) << r.message;
+      if (!r.converged) break;
+      if (factorizations) *factorizations += r.factorizations;
+      if (velocity_violation) *velocity_violation = std::max(*velocity_violation, mbs::constraint_violation(*m, d).velocity);
+    }
+    return d;
+  };
+  long factorizations = 0;
+  double violation = 0.0;
+  const Data d = run(mbs::options_from(m->solver), &factorizations, &violation);
+  mbs::IntegratorOptions tight = mbs::options_from(m->solver);
+  tight.tolerance = 1e-11;
+  tight.penalty_ratio = 1e6;
+  tight.full_newton = true;
+  const Data ref = run(tight, nullptr, nullptr);
+  const double gap = (vec(*m, d.q, "O") - vec(*m, ref.q, "O")).norm();
+  RecordProperty("factorizations_per_step", std::to_string(factorizations / 2000.0));
+  RecordProperty("gap_to_converged_m", std::to_string(gap));
+  RecordProperty("velocity_violation", std::to_string(violation));
+  EXPECT_LE(factorizations, 2000 + 20);
+  EXPECT_LT(violation, 1e-8);
+  EXPECT_LT(gap, 1e-3);
 }
 
 // Full throttle from rest for 12 s: once moving, the gearbox holds the engine between its

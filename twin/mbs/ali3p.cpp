@@ -24,7 +24,7 @@ class Ali3p final : public FormulationBase {
   Ali3p(std::shared_ptr<const Model> m, const IntegratorOptions& o) : FormulationBase(std::move(m), o) {
     name_ = "ALI3-P";
     tmp_c_ = Eigen::VectorXd::Zero(model_->nc);
-    alpha_ = Eigen::VectorXd::Zero(model_->nc);  // sized here: step() must not allocate
+    alpha_ = alpha_proj_ = Eigen::VectorXd::Zero(model_->nc);  // sized here: step() must not allocate
   }
 
   StepReport step(Data& d, double dt) override {
@@ -39,10 +39,14 @@ class Ali3p final : public FormulationBase {
     const double h2 = dt * dt / 4.0;
     const double t1 = d.t + dt;
     begin_trapezoidal_step(d, dt);
-    const double tol = options_.tolerance * position_scale(d.q);
+    const double tol = options_.tolerance;
     const bool tangents = !m.forces.empty();
-    // Modified Newton: the leading matrix is factorized at the first iteration and again
-    // only when the update stops shrinking fast (ratio above 0.2).
+    // Modified Newton: the leading matrix factorized at the first iteration serves the
+    // following ones, and is factorized again when the updates stall or grow (ratio
+    // above 0.8), or shrink by less than 0.2 per iteration and would need more than 3
+    // more iterations at that rate to reach the tolerance. (Refactorizing at every ratio above 0.2 refactorized the car
+    // at every step: with its rim vectors the reused matrix is turned by the predictor's
+    // error, and the updates shrink by 0.3 to 0.7 for an iteration or two, then by 0.03.)
     bool refactor = true;
     double previous = std::numeric_limits<double>::infinity();
     for (int it = 1; it <= options_.max_iterations; ++it) {
@@ -58,6 +62,7 @@ class Ali3p final : public FormulationBase {
       tmp_c_ = alpha.cwiseProduct(sys_.phi) + d.lambda;
       sys_.jac_transpose_add(tmp_c_.data(), r_.data());
       r_ *= -h2;
+      const bool fresh = refactor;
       if (refactor) {
         sys_.assemble(1.0, dt / 2.0, h2, h2, alpha.data());
         int failed = -1;
@@ -69,31 +74,51 @@ class Ali3p final : public FormulationBase {
       rep.iterations = it;
       rep.residual = dq_.lpNorm<Eigen::Infinity>();
       if (!std::isfinite(rep.residual)) return fail(d, rep, it, "the iteration diverged (not finite)");
+      const double update = scaled_update(dq_, d.q);
       // On the update only: the projections then make velocities and accelerations
       // consistent. (An acceleration test, 4/dt^2 dq, stalls at singular positions, where
-      // the update stagnates near 1e-11.)
-      if (rep.residual < tol) break;
+      // the update stagnates near 1e-11.) After a fresh factorization Newton converges
+      // fast and the update bounds the error; on a reused matrix the iteration contracts
+      // linearly, by theta per iteration, and leaves theta / (1 - theta) x update
+      // (Hairer & Wanner, Solving ODEs II, sec. IV.8).
+      const double theta = update / previous;
+      if (update < tol && (fresh || (theta < 1.0 && theta / (1.0 - theta) * update < tol))) break;
       // Near a singular position the multiplier iteration contracts ever more slowly
       // (the smallest singular value of Phi_q vanishes there) and the update stalls just
-      // above the tolerance: accept it when it stopped shrinking within 100 x tolerance.
-      if (rep.residual < 100.0 * tol && rep.residual > 0.7 * previous) {
+      // above the tolerance: accept it when it stopped shrinking within 100 x tolerance
+      // on a fresh matrix (on a reused one the next factorization decides).
+      if (fresh && update < 100.0 * tol && update > 0.7 * previous) {
         rep.stagnated = true;
         break;
       }
       if (it == options_.max_iterations) return fail(d, rep, it, "no convergence");
-      refactor = options_.full_newton || rep.residual > 0.2 * previous;
-      previous = rep.residual;
+      const bool slow = theta > 0.2 && std::log(tol / update) < 3.0 * std::log(theta);
+      refactor = options_.full_newton || theta > 0.8 || slow;
+      previous = update;
     }
     d.t = t1;
     trapezoidal_rates(d, dt);
-    project(d, dt, alpha);
+    if (options_.alpha > 0.0 || options_.penalty_ratio >= kProjectionRatio) {
+      project(d, dt, alpha, alpha);
+    } else {
+      if (dt != alpha_proj_dt_) {
+        fill_alpha(4.0 * kProjectionRatio / (dt * dt), alpha_proj_);
+        alpha_proj_dt_ = dt;
+      }
+      project(d, dt, alpha, alpha_proj_);
+    }
     advance_force_states(d, dt);
     return rep;
   }
 
  private:
-  // Mass-damping-stiffness orthogonal projections at the converged positions.
-  void project(Data& d, double dt, const Eigen::VectorXd& alpha) {
+  // The projections weigh the constraints at least 1e6 x M: with the step's lower
+  // penalty_ratio they would leave ratio^-1 of the velocity violation (1.4e-6 against
+  // 1.4e-9 for the car at 1e3). They factorize their own matrix anyway.
+  static constexpr double kProjectionRatio = 1e6;
+  // Mass-damping-stiffness orthogonal projections at the converged positions; `alpha`
+  // the step's penalty (the multipliers), `weight` the projections'.
+  void project(Data& d, double dt, const Eigen::VectorXd& alpha, const Eigen::VectorXd& weight) {
     const double h2 = dt * dt / 4.0;
     const EvalContext x = ctx(d, d.q, d.qd, d.t);
     sys_.eval_constraints(x, true);
@@ -104,19 +129,19 @@ class Ali3p final : public FormulationBase {
     // force tangents K and C only weigh the projection (its metric W = M + dt/2 C +
     // dt^2/4 K; any positive-definite W projects onto the same constraints): those of the
     // step's last tangent evaluation serve, and spare evaluating every force again.
-    sys_.assemble(1.0, dt / 2.0, h2, h2, alpha.data());
+    sys_.assemble(1.0, dt / 2.0, h2, h2, weight.data());
     int failed = -1;
     if (!sys_.factorize(&failed)) return;  // keep the unprojected values
     // Velocities: A qd* = W qd - dt^2/4 Phi_q^T alpha Phi_t.
     tangent_times(d.qd.data(), dt, w_.data());
-    tmp_c_ = -h2 * alpha.cwiseProduct(sys_.phi_t);
+    tmp_c_ = -h2 * weight.cwiseProduct(sys_.phi_t);
     sys_.jac_transpose_add(tmp_c_.data(), w_.data());
     sys_.solve(w_.data(), d.qd.data());
     // Accelerations, with the projected velocities.
     const EvalContext xv = ctx(d, d.q, d.qd, d.t);
     sys_.eval_jdot(xv);
     tangent_times(d.qdd.data(), dt, w_.data());
-    tmp_c_ = -h2 * alpha.cwiseProduct(sys_.jdot + sys_.phi_tt);
+    tmp_c_ = -h2 * weight.cwiseProduct(sys_.jdot + sys_.phi_tt);
     sys_.jac_transpose_add(tmp_c_.data(), w_.data());
     sys_.solve(w_.data(), d.qdd.data());
   }
@@ -124,6 +149,8 @@ class Ali3p final : public FormulationBase {
   Eigen::VectorXd tmp_c_;
   Eigen::VectorXd alpha_;  // per row, for alpha_dt_
   double alpha_dt_ = -1.0;
+  Eigen::VectorXd alpha_proj_;  // the projections' penalty, for alpha_proj_dt_
+  double alpha_proj_dt_ = -1.0;
 };
 
 }  // namespace

@@ -43,12 +43,15 @@ class FormulationBase : public Integrator {
   // constraint in m^2 (distances), m (coincidence) or m^2 rad (angles) weighs alike; or the
   // user's uniform alpha when given.
   void fill_alpha(double factor, Eigen::VectorXd& alpha) const;
-  // ALI3-P: (dt^2/4) alpha |Phi_q row|^2 = 1e6 M. The multiplier iteration contracts by
-  // about 1 / (1 + dt^2/4 alpha sigma^2 / m) per iteration, sigma the smallest singular
-  // value of Phi_q M^-1/2, which vanishes at singular positions: 100 M stalled the
-  // N-four-bar 60 ms after the start and at its first horizontal crossing; 1e6 M crosses
-  // all twenty in 20 s at 1.7 iterations per step, and keeps the matrix well conditioned.
-  void fill_step_alpha(double dt, Eigen::VectorXd& alpha) const { fill_alpha(4e6 / (dt * dt), alpha); }
+  // ALI3-P: (dt^2/4) alpha |Phi_q row|^2 = ratio x M, ratio = 1e6 unless the model sets
+  // penalty_ratio. The multiplier iteration contracts by about 1 / (1 + ratio sigma^2)
+  // per iteration, sigma the smallest singular value of Phi_q M^-1/2, which vanishes at
+  // singular positions: 100 stalled the N-four-bar 60 ms after the start and at its first
+  // horizontal crossing; 1e6 crosses all twenty in 20 s at 1.7 iterations per step, and
+  // keeps the matrix well conditioned. A lower ratio serves models whose leading matrix
+  // turns fast between iterations (a car's spinning rim vectors): a reused factorization
+  // then contracts by about the turn times sqrt(ratio).
+  void fill_step_alpha(double dt, Eigen::VectorXd& alpha) const { fill_alpha(4.0 * options_.penalty_ratio / (dt * dt), alpha); }
 
   System sys_;
   // The start of a step, kept so that a failed step leaves d as it was.
@@ -143,12 +146,33 @@ class FormulationBase : public Integrator {
   // coordinate but relative angles, which grow without bound on a spinning wheel (a car's
   // wheels pass 1000 rad in 15 s; with them in the norm the tolerance loosened a
   // thousandfold and the step stopped on an unconverged update).
+  // |dq|_inf / s, s = max(1, the mechanism's extent, the round-off floor): the extent is
+  // the largest spread of the moving points' coordinates along one axis (and the largest
+  // distance coordinate), so a car 1 km from the origin is held to the same tolerance as
+  // at the origin (max |q| loosened its rim vectors and wheel spins a thousandfold); the
+  // floor, 100 eps max |q| / tolerance, keeps the test above the round-off of far-away
+  // coordinates. For a mechanism around the origin s is max |q|, as before.
+  double scaled_update(const Eigen::VectorXd& dq, const Eigen::VectorXd& q) const {
+    double extent = 1.0, far = 0.0;
+    for (const auto& axis : point_axes_) {
+      if (axis.empty()) continue;
+      double lo = q[axis.front()], hi = lo;
+      for (int i : axis) lo = std::min(lo, q[i]), hi = std::max(hi, q[i]);
+      extent = std::max(extent, hi - lo);
+      far = std::max({far, std::abs(lo), std::abs(hi)});
+    }
+    for (int i : distance_coords_) extent = std::max(extent, std::abs(q[i]));
+    const double floor = 100.0 * std::numeric_limits<double>::epsilon() * far / options_.tolerance;
+    return dq.lpNorm<Eigen::Infinity>() / std::max(extent, floor);
+  }
   double position_scale(const Eigen::VectorXd& q) const {
     double s = 1.0;
     for (int i : scaled_coords_) s = std::max(s, std::abs(q[i]));
     return s;
   }
   std::vector<int> scaled_coords_;
+  std::vector<std::vector<int>> point_axes_;  // per axis, the moving points' coordinates
+  std::vector<int> distance_coords_;
   Eigen::VectorXd start_q_, start_qd_, start_qdd_, start_lambda_, tangent_scratch_;
   Eigen::VectorXd pred_qd_, e_;  // qd_n + dt qdd_n, and the correction of the predictor
   double mass_scale_;  // mean diagonal of M

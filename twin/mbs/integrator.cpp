@@ -31,6 +31,7 @@ IntegratorOptions options_from(const SolverSettings& s) {
   o.penalty_xi = s.penalty_xi;
   o.penalty_omega = s.penalty_omega;
   o.full_newton = s.full_newton;
+  o.penalty_ratio = s.penalty_ratio;
   return o;
 }
 

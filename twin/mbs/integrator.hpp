@@ -27,7 +27,7 @@ enum class LinearSolverKind { automatic, sparse, cholmod, dense };
 struct IntegratorOptions {
   Formulation formulation = Formulation::ali3p;
   double alpha = 0.0;         // uniform penalty factor; 0: per row from M and |Phi_q row| (formulation.hpp)
-  double tolerance = 1e-10;   // Newton stop: inf-norm of the update / max(1, inf-norm of q)
+  double tolerance = 1e-10;   // Newton stop on the update (ALI3-P: FormulationBase::scaled_update)
   double acceleration_tolerance = 1e-6;  // matrix-R, penalty: 4/dt^2 update / max(1, |qdd|)
   int max_iterations = 25;    // per step
   double penalty_xi = 1.0;    // penalty formulation: damping ratio
@@ -35,6 +35,7 @@ struct IntegratorOptions {
   LinearSolverKind solver = LinearSolverKind::automatic;
   int dense_below = 48;       // automatic: dense Cholesky below this many coordinates
   bool full_newton = false;   // refactorize at every iteration (default: modified Newton)
+  double penalty_ratio = 1e6;  // ALI3-P, alpha = 0: dt^2/4 alpha |Phi_q row|^2 / (the row's mass)
 };
 IntegratorOptions options_from(const SolverSettings& s);
 

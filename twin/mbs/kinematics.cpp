@@ -12,8 +12,15 @@ namespace twin::mbs {
 FormulationBase::FormulationBase(std::shared_ptr<const Model> m, const IntegratorOptions& o)
     : Integrator(std::move(m), o), sys_(*model_, o.solver, o.dense_below) {
   mass_scale_ = sys_.mean_mass_diagonal();
-  for (int i = 0; i < model_->nq; ++i)
-    if (model_->coords[static_cast<size_t>(i)].kind != CoordinateKind::angle) scaled_coords_.push_back(i);
+  for (int i = 0; i < model_->nq; ++i) {
+    const bool angle = model_->coords[static_cast<size_t>(i)].kind == CoordinateKind::angle;
+    if (model_->coords[static_cast<size_t>(i)].kind == CoordinateKind::distance) distance_coords_.push_back(i);
+    if (!angle) scaled_coords_.push_back(i);
+  }
+  point_axes_.resize(static_cast<size_t>(model_->dim));
+  for (const PointInfo& p : model_->points)
+    if (!p.fixed)
+      for (int k = 0; k < model_->dim; ++k) point_axes_[static_cast<size_t>(k)].push_back(p.coord + k);
   const int n = model_->nq, c = model_->nc;
   r_ = dq_ = w_ = Eigen::VectorXd::Zero(n);
   start_q_ = start_qd_ = start_qdd_ = tangent_scratch_ = pred_qd_ = e_ = Eigen::VectorXd::Zero(n);

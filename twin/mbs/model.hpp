@@ -86,10 +86,11 @@ struct SolverSettings {
   std::string formulation = "ali3p";  // ali3p | matrixr | penalty
   double dt = 1e-3;                   // s
   double alpha = 0.0;                 // penalty factor; 0: chosen from the mass matrix
-  double tolerance = 1e-10;           // Newton, on the coordinate update (inf-norm)
+  double tolerance = 1e-10;           // Newton, on the coordinate update (inf-norm, scaled: integrator.hpp)
   int max_iterations = 25;
   double penalty_xi = 1.0, penalty_omega = 10.0;  // penalty: damping ratio, frequency (rad/s)
   bool full_newton = false;  // refactorize at every Newton iteration (tire contact: fewer iterations)
+  double penalty_ratio = 1e6;  // ALI3-P: dt^2/4 alpha |Phi_q row|^2 over the row's mass
 };
 
 struct Model {

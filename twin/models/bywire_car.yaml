@@ -206,10 +206,13 @@ outputs:
 solver:
   formulation: ali3p
   dt: 1e-3
-  # Newton stops when its update is below 1e-8 m (1e-8 rad): positions still exact to
-  # ~1e-11 (max |Phi|), the path within 2 um of the 1e-10 run after 5 m.
-  tolerance: 1e-8
-  # Refactorize at every iteration: with the matrix of the first iteration the rim
-  # vectors of wheels spinning above ~70 rad/s (20 m/s) do not converge (the tire
-  # tangents leave out terms; docs/vehicle-models.md).
-  full_newton: true
+  # Newton stops when its update is below 1e-7 times the car's extent (2.3 m): after the
+  # 78 m of the J-turn inputs the car ends 1 mm from where the 1e-11 run ends.
+  tolerance: 1e-7
+  # Penalty 1e3 x M instead of 1e6 (solver.penalty_ratio): the matrix factorized at a
+  # step's first iteration is turned by the rim vectors' predictor error, (omega dt)^3 / 6
+  # = 6e-5 rad at 70 rad/s, and the iterations that reuse it contract by about that times
+  # sqrt(ratio). With 1e6 they stopped converging above ~70 rad/s and every iteration had
+  # to refactorize (2.3 factorizations and 2.3 iterations per step at 20 m/s); with 1e3,
+  # 1 and 4; the multipliers still converge by 1e-3 per iteration (docs/vehicle-models.md).
+  penalty_ratio: 1e3

@@ -1676,7 +1676,7 @@ void Compiler::initial(const YAML::Node& s) {
 void Compiler::solver(const YAML::Node& s) {
   if (!s.IsDefined() || s.IsNull()) return;
   const Fields f = fields(s, "'solver'", {"formulation", "dt", "alpha", "tolerance", "max_iterations", "penalty_xi",
-                                          "penalty_omega", "independent", "full_newton"});
+                                          "penalty_omega", "independent", "full_newton", "penalty_ratio"});
   auto& st = b_->solver();
   if (f.has("formulation")) {
     const YAML::Node n = f.get("formulation");
@@ -1694,6 +1694,7 @@ void Compiler::solver(const YAML::Node& s) {
   }
   st.penalty_xi = opt_number(f, "penalty_xi", st.penalty_xi, 0.0);
   st.penalty_omega = opt_number(f, "penalty_omega", st.penalty_omega, 0.0, true);
+  st.penalty_ratio = opt_number(f, "penalty_ratio", st.penalty_ratio, 0.0, true);
   if (f.has("full_newton")) {
     const std::string v = scalar(f.get("full_newton"), "'full_newton' of 'solver'", "true or false");
     if (v != "true" && v != "false") fail(f.get("full_newton"), "'full_newton' of 'solver' must be true or false, got '" + v + "'");
