@@ -10,6 +10,7 @@
 //                 A qdd* = W qdd - dt^2/4 Phi_q^T alpha (Phidot_q qd* + Phi_tt),
 // W = M + dt/2 C + dt^2/4 K (Cuadrado, Cardenal, Morer, Bayo, Multibody System Dynamics
 // 4, 2000; Bayo & Ledesma, Nonlinear Dynamics 9, 1996).
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -49,6 +50,7 @@ class Ali3p final : public FormulationBase {
     // error, and the updates shrink by 0.3 to 0.7 for an iteration or two, then by 0.03.)
     bool refactor = true;
     double previous = std::numeric_limits<double>::infinity();
+    int reused = 0;  // updates on the current factorization after its first
     for (int it = 1; it <= options_.max_iterations; ++it) {
       trapezoidal_rates(d, dt);
       const EvalContext x = ctx(d, d.q, d.qd, t1);
@@ -81,7 +83,13 @@ class Ali3p final : public FormulationBase {
       // fast and the update bounds the error; on a reused matrix the iteration contracts
       // linearly, by theta per iteration, and leaves theta / (1 - theta) x update
       // (Hairer & Wanner, Solving ODEs II, sec. IV.8).
-      const double theta = update / previous;
+      // The first update on a reused matrix is measured against the predictor's
+      // correction, a different error: its ratio says little about the contraction that
+      // follows, so it counts as at least the ratio measured on the last step.
+      double theta = update / previous;
+      if (!fresh && reused == 0) theta = std::max(theta, carried_theta_);
+      if (!fresh && reused > 0) carried_theta_ = std::min(theta, 0.99);
+      if (!fresh) ++reused;
       if (update < tol && (fresh || (theta < 1.0 && theta / (1.0 - theta) * update < tol))) break;
       // Near a singular position the multiplier iteration contracts ever more slowly
       // (the smallest singular value of Phi_q vanishes there) and the update stalls just
@@ -94,6 +102,7 @@ class Ali3p final : public FormulationBase {
       if (it == options_.max_iterations) return fail(d, rep, it, "no convergence");
       const bool slow = theta > 0.2 && std::log(tol / update) < 3.0 * std::log(theta);
       refactor = options_.full_newton || theta > 0.8 || slow;
+      if (refactor) reused = 0;
       previous = update;
     }
     d.t = t1;
@@ -149,6 +158,8 @@ class Ali3p final : public FormulationBase {
   Eigen::VectorXd tmp_c_;
   Eigen::VectorXd alpha_;  // per row, for alpha_dt_
   double alpha_dt_ = -1.0;
+  // The ratio of two consecutive updates on a reused matrix, last measured (0: none yet).
+  double carried_theta_ = 0.0;
   Eigen::VectorXd alpha_proj_;  // the projections' penalty, for alpha_proj_dt_
   double alpha_proj_dt_ = -1.0;
 };

@@ -57,7 +57,8 @@ class FormulationBase : public Integrator {
   // The start of a step, kept so that a failed step leaves d as it was.
   void save_start(const Data& d);
   // Trapezoidal rule in q (ALI3-P, penalty): saves the start of the step and moves q to
-  // the predictor q_n + dt qd_n + dt^2/2 qdd_n. The rates follow from the correction e
+  // the predictor q_n + dt qd_n + dt^2/2 qdd_n, unit vectors that turn by more than 1e-3
+  // rad per step turned instead (kinematics.cpp). The rates follow from the correction e
   // the Newton updates add to the predictor:
   //   qd = qd_n + dt qdd_n + 2/dt e,   qdd = qdd_n + 4/dt^2 e,
   // which is qd = 2/dt (q - q_n) - qd_n etc. without its cancellation: written with q,

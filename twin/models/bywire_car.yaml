@@ -207,12 +207,12 @@ solver:
   formulation: ali3p
   dt: 1e-3
   # Newton stops when its update is below 1e-7 times the car's extent (2.3 m): after the
-  # 78 m of the J-turn inputs the car ends 1 mm from where the 1e-11 run ends.
+  # 78 m of the J-turn inputs the car ends 0.04 mm from where the 1e-11 run ends.
   tolerance: 1e-7
   # Penalty 1e3 x M instead of 1e6 (solver.penalty_ratio): the matrix factorized at a
   # step's first iteration is turned by the rim vectors' predictor error, (omega dt)^3 / 6
   # = 6e-5 rad at 70 rad/s, and the iterations that reuse it contract by about that times
   # sqrt(ratio). With 1e6 they stopped converging above ~70 rad/s and every iteration had
   # to refactorize (2.3 factorizations and 2.3 iterations per step at 20 m/s); with 1e3,
-  # 1 and 4; the multipliers still converge by 1e-3 per iteration (docs/vehicle-models.md).
+  # 1 and 2 (the predictor turns the rim vectors); the multipliers still converge by 1e-3 per iteration (docs/vehicle-models.md).
   penalty_ratio: 1e3
