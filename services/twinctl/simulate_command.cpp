@@ -711,7 +711,7 @@ int run_simulate(const SimulateOptions& o) {
   // Summary, written at every exit once the run has begun.
   const long long nominal_steps =
       std::max<long long>(1, static_cast<long long>(std::ceil(o.duration / dt - 1e-9)));
-  long long steps_done = 0, accepted = 0, retries = 0;
+  long long steps_done = 0, accepted = 0, retries = 0, stalled = 0;
   long long newton_accepted = 0;
   std::string error;
   auto loop0 = clock::now();  // start of the integration
@@ -731,10 +731,11 @@ int run_simulate(const SimulateOptions& o) {
     const double mean_it = accepted > 0 ? static_cast<double>(newton_accepted) / static_cast<double>(accepted) : 0.0;
     std::fprintf(stderr,
                  "%s%s: %lld steps (%lld accepted incl. sub-steps), %s s simulated in %s s wall (%sx real time), "
-                 "%s iterations/step, %lld retries, max |Phi| %s, max |Phi_q qd + Phi_t| %s, energy drift %s J "
+                 "%s iterations/step, %lld retries%s, max |Phi| %s, max |Phi_q qd + Phi_t| %s, energy drift %s J "
                  "(E0 %s J), %llu rows -> %s\n",
                  kPrefix, status == 0 ? "done" : "stopped", steps_done, accepted, fmt_g(sim).c_str(),
                  fmt_g(wall, 3).c_str(), fmt_g(rtf, 3).c_str(), fmt_g(mean_it, 3).c_str(), retries,
+                 stalled > 0 ? (", " + std::to_string(stalled) + " steps accepted on a stalled update (within 100 x tolerance)").c_str() : "",
                  fmt_g(max_cv, 3).c_str(), fmt_g(max_vv, 3).c_str(), fmt_g(max_drift, 3).c_str(),
                  fmt_g(e0, 10).c_str(), static_cast<unsigned long long>(sink->rows), o.out.c_str());
     if (!o.summary_json.empty()) {
@@ -753,6 +754,7 @@ int run_simulate(const SimulateOptions& o) {
                           {"nominal_steps", nominal_steps},
                           {"accepted_steps", accepted},
                           {"retries", retries},
+                          {"stalled_steps", stalled},
                           {"rows", sink->rows},
                           {"simulated_time", sim},
                           {"final_time", d.t},
@@ -803,6 +805,7 @@ int run_simulate(const SimulateOptions& o) {
           d.t = target;  // exactly on the grid
           ++accepted;
           newton_accepted += rep.iterations;
+          if (rep.stagnated) ++stalled;
           interval_iterations += rep.iterations;
           if (++j == n) break;
           continue;

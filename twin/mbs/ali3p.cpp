@@ -93,9 +93,12 @@ class Ali3p final : public FormulationBase {
       if (update < tol && (fresh || (theta < 1.0 && theta / (1.0 - theta) * update < tol))) break;
       // Near a singular position the multiplier iteration contracts ever more slowly
       // (the smallest singular value of Phi_q vanishes there) and the update stalls just
-      // above the tolerance: accept it when it stopped shrinking within 100 x tolerance
-      // on a fresh matrix (on a reused one the next factorization decides).
-      if (fresh && update < 100.0 * tol && update > 0.7 * previous) {
+      // above the tolerance: accept it when it shrinks by less than 0.7 per iteration
+      // within 100 x tolerance, on a fresh matrix (on a reused one the next factorization
+      // decides). Not when it grows: that is a poor tangent, not a stall (the 1/10 car
+      // with full Newton alternated between two updates and was accepted at 80 x
+      // tolerance at almost every step, 7 mm off the converged path after 5 s).
+      if (fresh && update < 100.0 * tol && update > 0.7 * previous && update < previous) {
         rep.stagnated = true;
         break;
       }

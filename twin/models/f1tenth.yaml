@@ -129,4 +129,4 @@ initial:
 solver:
   formulation: ali3p
   dt: 1e-3
-  full_newton: true                # the tire tangents are approximate: 3 iterations instead of 8
+  full_newton: true                # the tire tangents are approximate: 7 iterations per step, modified Newton 9 and retries
