@@ -197,7 +197,7 @@ CoordId ModelBuilder::add_distance(const std::string& name, PointId a, PointId b
 CoordId ModelBuilder::add_distance(const std::string& name, const VecExpr& a, const VecExpr& b, double initial,
                                    const std::optional<VecExpr>& axis, const std::string& where) {
   check_name(name, where);
-  const VecExpr d = VecExpr(b).add(a, -Mat3::Identity());
+  const VecExpr d = VecExpr::diff(b, a);
   const Vec3 d0 = value_at_initial(d);
   double ln = 1.0;
   double measured = d0.norm();
@@ -565,28 +565,28 @@ void ModelBuilder::add_coincident(const std::string& label, PointId a, PointId b
 
 void ModelBuilder::add_point_on_line(const std::string& label, PointId p, PointId on,
                                      const VecExpr& direction) {
-  add_cross(label, VecExpr::diff(p, on), direction);
+  add_point_on_line(label, VecExpr::point(p), VecExpr::point(on), direction);
 }
 
 void ModelBuilder::add_point_on_plane(const std::string& label, PointId p, PointId on,
                                       const VecExpr& normal) {
-  add_dot(label, VecExpr::diff(p, on), normal, 0.0);
+  add_point_on_plane(label, VecExpr::point(p), VecExpr::point(on), normal);
 }
 
 void ModelBuilder::add_point_on_line(const std::string& label, const VecExpr& p, const VecExpr& on,
                                      const VecExpr& direction) {
-  add_cross(label, VecExpr(p).add(on, -Mat3::Identity()), direction);
+  add_cross(label, VecExpr::diff(p, on), direction);
 }
 
 void ModelBuilder::add_point_on_plane(const std::string& label, const VecExpr& p, const VecExpr& on,
                                       const VecExpr& normal) {
-  add_dot(label, VecExpr(p).add(on, -Mat3::Identity()), normal, 0.0);
+  add_dot(label, VecExpr::diff(p, on), normal, 0.0);
 }
 
 void ModelBuilder::add_link(const std::string& label, const VecExpr& a, const VecExpr& b, double length) {
   if (!(length > 1e-12) || !std::isfinite(length))
     throw ModelError(at(context_) + "link '" + label + "': the length must be positive, got " + std::to_string(length));
-  const VecExpr d = VecExpr(b).add(a, -Mat3::Identity());
+  const VecExpr d = VecExpr::diff(b, a);
   ColumnMap cols;
   LocalExpr de = compile(d, cols);
   if (de.terms.empty()) throw ModelError(at(context_) + "link '" + label + "': both ends are fixed");
@@ -605,7 +605,7 @@ void ModelBuilder::add_perpendicular(const std::string& label, const VecExpr& a,
 
 void ModelBuilder::add_revolute(const std::string& label, PointId a, PointId b, VectorId u, VectorId v) {
   add_coincident(label + " (point)", a, b);
-  add_linear(label + " (axis)", VecExpr::vector(u).add(VecExpr::vector(v), -Mat3::Identity()));
+  add_linear(label + " (axis)", VecExpr::diff(VecExpr::vector(u), VecExpr::vector(v)));
 }
 
 void ModelBuilder::add_cylindrical(const std::string& label, PointId a, VectorId u, PointId b, VectorId v) {

@@ -26,6 +26,12 @@ VecExpr VecExpr::diff(PointId to, PointId from) {
   return e;
 }
 
+VecExpr VecExpr::diff(const VecExpr& to, const VecExpr& from) {
+  VecExpr e = to;
+  e.add(from, -Mat3::Identity());
+  return e;
+}
+
 VecExpr& VecExpr::add(const VecExpr& other, const Mat3& coeff) {
   for (const auto& t : other.terms) terms.push_back({t.is_vector, t.index, coeff * t.coeff});
   constant += coeff * other.constant;

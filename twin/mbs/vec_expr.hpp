@@ -42,6 +42,7 @@ struct VecExpr {
   static VecExpr vector(VectorId u);
   static VecExpr fixed(const Vec3& v);
   static VecExpr diff(PointId to, PointId from);  // to - from
+  static VecExpr diff(const VecExpr& to, const VecExpr& from);
   VecExpr& add(const VecExpr& other, const Mat3& coeff = Mat3::Identity());
   VecExpr& scale(double s);
 };

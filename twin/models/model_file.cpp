@@ -669,7 +669,7 @@ class Compiler {
     if (n[0].IsMap() || n[1].IsMap()) {  // a pair with body-fixed points: a direction of that body
       const VecExpr a = location(n[0], what + " (first point of the pair)"), b = location(n[1], what + " (second point of the pair)");
       if ((initial_value(b) - initial_value(a)).norm() < 1e-12) fail(n, what + ": the two points of the pair coincide");
-      return VecExpr(b).add(a, -Mat3::Identity());
+      return VecExpr::diff(b, a);
     }
     const PointId a = point(n[0], what + " (first point of the pair)");
     const PointId b = point(n[1], what + " (second point of the pair)");

@@ -73,16 +73,13 @@ class Brake final : public mbs::Force {
   // The pads first grip the disc where it starts.
   void initial_state(const double* q, double* st) const override { st[0] = q[dofs_[0]]; }
   void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override {
-    const double th = x.q[dofs_[0]], w = x.qd[dofs_[0]];
-    const double limit = torque_limit(x);
-    const double anchor = anchor_of(x, th);
-    const double trial = -s_.stiffness * (th - anchor) - s_.damping * w;
-    if (std::abs(trial) <= limit) {  // sticking
-      Q[0] += trial;
+    const Pads p = pads(x);
+    if (p.sticking) {
+      Q[0] += p.trial;
       if (K) K[0] += s_.stiffness;
       if (C) C[0] += s_.damping;
     } else {  // sliding at the friction limit
-      Q[0] += std::copysign(limit, trial);
+      Q[0] += std::copysign(p.limit, p.trial);
     }
   }
   void advance_state(const mbs::EvalContext& x, double* st) const override {
@@ -93,13 +90,22 @@ class Brake final : public mbs::Force {
   }
   double dissipated_power(const mbs::EvalContext& x) const override {
     const double w = x.qd[dofs_[0]];
-    const double th = x.q[dofs_[0]];
-    const double trial = -s_.stiffness * (th - anchor_of(x, th)) - s_.damping * w;
-    const double limit = torque_limit(x);
-    return std::abs(trial) <= limit ? s_.damping * w * w : limit * std::abs(w);
+    const Pads p = pads(x);
+    return p.sticking ? s_.damping * w * w : p.limit * std::abs(w);
   }
 
  private:
+  // The pads' trial (elastic) torque, the friction limit, and whether they stick.
+  struct Pads {
+    double trial, limit;
+    bool sticking;
+  };
+  Pads pads(const mbs::EvalContext& x) const {
+    const double th = x.q[dofs_[0]], w = x.qd[dofs_[0]];
+    const double trial = -s_.stiffness * (th - anchor_of(x, th)) - s_.damping * w;
+    const double limit = torque_limit(x);
+    return {trial, limit, std::abs(trial) <= limit};
+  }
   double torque_limit(const mbs::EvalContext& x) const {
     return s_.gain * std::max(0.0, s_.pressure(x.t, x.input_value, x.input_rate, x.input_accel).value);
   }

@@ -110,9 +110,7 @@ void add_body_torque(ModelBuilder& b, const std::string& label, int body,
   ColumnMap cols;
   std::array<LocalExpr, 3> e;
   for (int k = 0; k < n; ++k) {
-    VecExpr d = b.body_point(body, Vec3::Unit(k));
-    d.add(origin, -Mat3::Identity());
-    e[k] = b.compile(d, cols);
+    e[k] = b.compile(VecExpr::diff(b.body_point(body, Vec3::Unit(k)), origin), cols);
   }
   auto f = std::make_unique<BodyTorque>(std::move(e), n, inputs, constant);
   f->set_dofs(cols.dofs());

@@ -142,18 +142,12 @@ class Bushing final : public Force {
   Vec3 d0_, k_, c_;
 };
 
-VecExpr difference(const VecExpr& p, const VecExpr& a) {
-  VecExpr d = p;
-  d.add(a, -Mat3::Identity());
-  return d;
-}
-
 }  // namespace
 
 void add_spring_damper(ModelBuilder& b, const std::string& label, const VecExpr& a,
                        const VecExpr& p, const SpringDamperSpec& s) {
   SpringLaw law = make_law(label, s);
-  const VecExpr d = difference(p, a);
+  const VecExpr d = VecExpr::diff(p, a);
   const double L0 = initial_value(b, d).norm();
   if (!(L0 > 1e-9))
     throw ModelError("spring-damper '" + label + "': the two points coincide initially");
@@ -189,7 +183,7 @@ void add_bushing(ModelBuilder& b, const std::string& label, const VecExpr& a,
   if (!s.stiffness.allFinite() || (s.stiffness.array() < 0.0).any() ||
       !s.damping.allFinite() || (s.damping.array() < 0.0).any())
     throw ModelError("bushing '" + label + "': stiffness and damping must be finite and >= 0");
-  const VecExpr d = difference(p, a);
+  const VecExpr d = VecExpr::diff(p, a);
   ColumnMap cols;
   LocalExpr e = b.compile(d, cols);
   auto f = std::make_unique<Bushing>(std::move(e), initial_value(b, d), s);
