@@ -74,9 +74,11 @@ void FormulationBase::begin_trapezoidal_step(Data& d, double dt) {
   // extrapolated along their tangent: the extrapolation leaves them off the unit sphere and
   // behind by (omega dt)^3 / 6 (6e-5 rad at 70 rad/s and 1 ms), which the Newton
   // iteration then has to take out against the stiff penalty of their rows. Turned about
-  // u x u' by |u'| dt + (u' . u'') / |u'| dt^2 / 2 (the rate and its tangential change),
-  // the first update of the car at 20 m/s falls from 7e-5 to 1e-5 (the wheels' true
-  // spin change) and its iterations from 4 to 2. Through the correction e, so the rates
+  // u x u' by 2 atan(|u'| dt / 2) + (u' . u'') / |u'| dt^2 / 2: the first term is the turn
+  // of the trapezoidal rule's own uniform rotation (a Cayley rotation, |u'| kept: the
+  // free-body test of mbs_engine_test.cpp), the second the tangential change of the rate.
+  // The car at 20 m/s then takes 2 iterations instead of 4, and its path after 60 m is
+  // that of the tightly converged run to 0.1 mm. Through the correction e, so the rates
   // stay the trapezoidal rule's.
   const int dim = model_->dim;
   for (const VectorInfo& v : model_->vectors) {
@@ -86,7 +88,7 @@ void FormulationBase::begin_trapezoidal_step(Data& d, double dt) {
     const Vec3 n = u.cross(ud);
     const double rate = n.norm();  // |u'| for a unit u
     if (!(rate * dt > 1e-3)) continue;  // slower: the extrapolation is as good
-    const double phi = rate * dt + 0.5 * (ud.dot(udd) / rate) * dt * dt;
+    const double phi = 2.0 * std::atan(0.5 * rate * dt) + 0.5 * (ud.dot(udd) / rate) * dt * dt;
     const Vec3 axis = n / rate;
     const Vec3 turned = std::cos(phi) * u + std::sin(phi) * axis.cross(u);
     for (int k = 0; k < dim; ++k) {

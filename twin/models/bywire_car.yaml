@@ -207,7 +207,7 @@ solver:
   formulation: ali3p
   dt: 1e-3
   # Newton stops when its update is below 1e-7 times the car's extent (2.3 m): after the
-  # 78 m of the J-turn inputs the car ends 0.04 mm from where the 1e-11 run ends.
+  # 78 m of the J-turn inputs the car ends 1 um from where the 1e-11 run ends.
   tolerance: 1e-7
   # Penalty 1e3 x M instead of 1e6 (solver.penalty_ratio): the matrix factorized at a
   # step's first iteration is turned by the rim vectors' predictor error, (omega dt)^3 / 6
