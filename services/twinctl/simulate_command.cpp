@@ -642,6 +642,7 @@ int run_simulate(const SimulateOptions& o) {
     integ = twin::mbs::make_integrator(model, io);
     inputs.evaluate(t0, d);
     integ->initialize(d);
+    if (!integ->initial_warning().empty()) std::fprintf(stderr, "%swarning: %s\n", kPrefix, integ->initial_warning().c_str());
   } catch (const twin::mbs::KinematicsError& e) {
     return fail2(std::string("inconsistent initial state: ") + e.what());
   } catch (const twin::mbs::ModelError& e) {

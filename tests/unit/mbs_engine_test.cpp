@@ -1450,5 +1450,36 @@ TEST(EngineAllocation, PenaltyStepDoesNotAllocateCholmod) {
   expect_no_allocation(chain(30), Formulation::penalty, 3, "cholmod", LinearSolverKind::cholmod);
 }
 
+
+// Given initial velocities the constraints do not allow (a pendulum bob given a radial
+// velocity): initialize() says so, naming the coordinate, and leaves the steps'
+// projections to make them consistent; consistent ones pass without a word.
+TEST(EngineInitialization, ConflictingGivenVelocitiesAreReportedNotSilentlyKept) {
+  for (bool conflicting : {false, true}) {
+    SCOPED_TRACE(conflicting ? "radial velocity given" : "tangential velocity only");
+    ModelBuilder b("pendulum", 2);
+    const PointId O = b.add_point("O", {0, 0, 0}, true);
+    const PointId P = b.add_point("P", {1, 0, 0});
+    b.add_bar("bar", O, P, 1.0);
+    b.set_gravity({0, -9.81, 0});
+    b.set_initial_velocity(b.point_coord(P, 1), 2.0);
+    if (conflicting) b.set_initial_velocity(b.point_coord(P, 0), 1.0);
+    auto m = std::make_shared<const Model>(b.build());
+    auto integ = make_integrator(m, IntegratorOptions{});
+    Data d(*m);
+    integ->initialize(d);
+    if (!conflicting) {
+      EXPECT_TRUE(integ->initial_warning().empty()) << integ->initial_warning();
+      EXPECT_LT(constraint_violation(*m, d).velocity, 1e-12);
+      continue;
+    }
+    EXPECT_NE(integ->initial_warning().find("do not satisfy the constraints"), std::string::npos) << integ->initial_warning();
+    EXPECT_NE(integ->initial_warning().find("'P."), std::string::npos) << integ->initial_warning();
+    // Each projection leaves 1 / (1 + 1e6) of the violation it meets.
+    for (int k = 0; k < 2; ++k) ASSERT_TRUE(integ->step(d, 1e-3).converged);
+    EXPECT_LT(constraint_violation(*m, d).velocity, 1e-9);
+  }
+}
+
 }  // namespace
 }  // namespace twin::mbs

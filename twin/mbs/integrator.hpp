@@ -63,6 +63,10 @@ class Integrator {
   // Makes d consistent at d.t: assembles positions (keeping the model's given
   // coordinates), projects velocities (keeping given velocities), solves accelerations.
   virtual void initialize(Data& d) = 0;
+  // What the last initialize() had to give up, for the caller to show (empty: nothing):
+  // given initial velocities that the constraints do not allow are moved to the nearest
+  // ones they do, and this says by how much and where.
+  const std::string& initial_warning() const { return initial_warning_; }
   // Advances d by dt. On failure d is restored to the start of the step and the report
   // says why, so the caller can shrink the step and go on. Does not allocate.
   virtual StepReport step(Data& d, double dt) = 0;
@@ -74,6 +78,7 @@ class Integrator {
       : model_(std::move(m)), options_(o) {}
   std::shared_ptr<const Model> model_;
   IntegratorOptions options_;
+  std::string initial_warning_;
 };
 
 std::unique_ptr<Integrator> make_integrator(std::shared_ptr<const Model> model,

@@ -233,6 +233,7 @@ void FormulationBase::solve_velocities(Data& d) {
   sigma_.setZero();
   Eigen::VectorXd sigma_g = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(m.given_velocities.size()));
   Eigen::VectorXd wq(m.nc);
+  double viol = 0.0;
   for (int it = 0; it < 50; ++it) {
     r_.setZero();
     sys_.mass_add(qd_target.data(), r_.data());
@@ -248,7 +249,7 @@ void FormulationBase::solve_velocities(Data& d) {
     sys_.solve(r_.data(), d.qd.data());
     sys_.jac_times(d.qd.data(), wq.data());
     wq += sys_.phi_t;
-    double viol = wq.size() ? wq.lpNorm<Eigen::Infinity>() : 0.0;
+    viol = wq.size() ? wq.lpNorm<Eigen::Infinity>() : 0.0;
     sigma_ += alpha.cwiseProduct(wq);
     for (size_t k = 0; k < m.given_velocities.size(); ++k) {
       const int g = m.given_velocities[k];
@@ -256,8 +257,24 @@ void FormulationBase::solve_velocities(Data& d) {
       sigma_g[static_cast<Eigen::Index>(k)] += alpha_g * e;
       viol = std::max(viol, std::abs(e));
     }
-    if (viol < 1e-13 * std::max(1.0, d.qd.lpNorm<Eigen::Infinity>())) break;
+    if (viol < 1e-13 * std::max(1.0, d.qd.lpNorm<Eigen::Infinity>())) return;
   }
+  // Given velocities that the constraints do not allow: the two multipliers fight and
+  // neither holds. Left as they are (the first step's projection makes the velocities
+  // consistent, as the run always did), and said.
+  if (m.given_velocities.empty() || viol < 1e-6 * std::max(1.0, d.qd.lpNorm<Eigen::Infinity>())) return;
+  int worst = m.given_velocities.front();
+  double moved = 0.0;
+  for (int g : m.given_velocities)
+    if (std::abs(d.qd[g] - m.qd0[g]) > moved) moved = std::abs(d.qd[g] - m.qd0[g]), worst = g;
+  sys_.jac_times(d.qd.data(), wq.data());
+  wq += sys_.phi_t;
+  std::ostringstream os;
+  os << m.where() << ": the given initial velocities do not satisfy the constraints: the velocity problem leaves "
+     << worst_constraint(wq) << ", and the given velocity of '" << m.coords[static_cast<size_t>(worst)].name
+     << "' at " << d.qd[worst] << " instead of " << m.qd0[worst]
+     << "; the steps' projections make them consistent (give consistent initial velocities, or fewer)";
+  initial_warning_ = os.str();
 }
 
 void FormulationBase::solve_accelerations(Data& d) {
@@ -297,6 +314,7 @@ void FormulationBase::initialize(Data& d) {
     throw KinematicsError(m.where() + ": initial state is not finite");
   if (d.qdd.size() != m.nq) d.qdd = Eigen::VectorXd::Zero(m.nq);
   if (d.lambda.size() != m.nc) d.lambda = Eigen::VectorXd::Zero(m.nc);
+  initial_warning_.clear();
   solve_positions(d);
   solve_velocities(d);
   solve_accelerations(d);
