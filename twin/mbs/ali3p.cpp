@@ -45,9 +45,10 @@ class Ali3p final : public FormulationBase {
     // Modified Newton: the leading matrix factorized at the first iteration serves the
     // following ones, and is factorized again when the updates stall or grow (ratio
     // above 0.8), or shrink by less than 0.2 per iteration and would need more than 3
-    // more iterations at that rate to reach the tolerance. (Refactorizing at every ratio above 0.2 refactorized the car
-    // at every step: with its rim vectors the reused matrix is turned by the predictor's
-    // error, and the updates shrink by 0.3 to 0.7 for an iteration or two, then by 0.03.)
+    // more iterations at that rate to reach the tolerance. (Refactorizing at every ratio
+    // above 0.2 refactorized the car at every step: with its rim vectors the reused
+    // matrix is turned by the predictor's error, and the updates shrink by 0.3 to 0.7 for
+    // an iteration or two, then by 0.03.)
     bool refactor = true;
     double previous = std::numeric_limits<double>::infinity();
     int reused = 0;  // updates on the current factorization after its first

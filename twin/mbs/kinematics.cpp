@@ -77,8 +77,8 @@ void FormulationBase::begin_trapezoidal_step(Data& d, double dt) {
   // u x u' by 2 atan(|u'| dt / 2) + (u' . u'') / |u'| dt^2 / 2: the first term is the turn
   // of the trapezoidal rule's own uniform rotation (a Cayley rotation, |u'| kept: the
   // free-body test of mbs_engine_test.cpp), the second the tangential change of the rate.
-  // The car at 20 m/s then takes 2 iterations instead of 4, and its path after 60 m is
-  // that of the tightly converged run to 0.1 mm. Through the correction e, so the rates
+  // The car at 20 m/s then takes 2 iterations instead of 4, and its J-turn (78 m) ends
+  // 1 um from the tightly converged run's end. Through the correction e, so the rates
   // stay the trapezoidal rule's.
   const int dim = model_->dim;
   for (const VectorInfo& v : model_->vectors) {
@@ -260,7 +260,7 @@ void FormulationBase::solve_velocities(Data& d) {
     if (viol < 1e-13 * std::max(1.0, d.qd.lpNorm<Eigen::Infinity>())) return;
   }
   // Given velocities that the constraints do not allow: the two multipliers fight and
-  // neither holds. Left as they are (the first step's projection makes the velocities
+  // neither holds. Left as they are (the steps' projections make the velocities
   // consistent, as the run always did), and said.
   if (m.given_velocities.empty() || viol < 1e-6 * std::max(1.0, d.qd.lpNorm<Eigen::Infinity>())) return;
   int worst = m.given_velocities.front();
