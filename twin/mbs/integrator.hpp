@@ -35,7 +35,7 @@ struct IntegratorOptions {
   LinearSolverKind solver = LinearSolverKind::automatic;
   int dense_below = 48;       // automatic: dense Cholesky below this many coordinates
   bool full_newton = false;   // refactorize at every iteration (default: modified Newton)
-  double penalty_ratio = 1e6;  // ALI3-P, alpha = 0: dt^2/4 alpha |Phi_q row|^2 / (the row's mass)
+  double penalty_ratio = 1e6;  // ALI3-P, alpha = 0: dt^2/4 alpha |Phi_q row|^2 / M, M the mean of M's diagonal
 };
 IntegratorOptions options_from(const SolverSettings& s);
 
@@ -63,9 +63,10 @@ class Integrator {
   // Makes d consistent at d.t: assembles positions (keeping the model's given
   // coordinates), projects velocities (keeping given velocities), solves accelerations.
   virtual void initialize(Data& d) = 0;
-  // What the last initialize() had to give up, for the caller to show (empty: nothing):
-  // given initial velocities that the constraints do not allow are moved to the nearest
-  // ones they do, and this says by how much and where.
+  // What the last initialize() could not do, for the caller to show (empty: nothing):
+  // given initial velocities that the constraints do not allow are left violating them
+  // (the steps' projections make them consistent), and this names the constraint and
+  // the given velocity that moved most.
   const std::string& initial_warning() const { return initial_warning_; }
   // Advances d by dt. On failure d is restored to the start of the step and the report
   // says why, so the caller can shrink the step and go on. Does not allocate.

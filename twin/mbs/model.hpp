@@ -90,7 +90,7 @@ struct SolverSettings {
   int max_iterations = 25;
   double penalty_xi = 1.0, penalty_omega = 10.0;  // penalty: damping ratio, frequency (rad/s)
   bool full_newton = false;  // refactorize at every Newton iteration (tire contact: fewer iterations)
-  double penalty_ratio = 1e6;  // ALI3-P: dt^2/4 alpha |Phi_q row|^2 over the row's mass
+  double penalty_ratio = 1e6;  // ALI3-P: dt^2/4 alpha |Phi_q row|^2 over the mean mass diagonal
 };
 
 struct Model {
