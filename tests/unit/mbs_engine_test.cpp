@@ -981,9 +981,10 @@ void expect_free_body_exact(Formulation f, const FreeBodyBounds& bound, bool wit
 }
 
 // ALI3-P: 3.7e-9 m and 5e-8 rad/s after 1 s (round-off floor of the alpha-augmented
-// systems; the same without the angle coordinate), hence 1e-8 and 1e-7 here.
+// systems; the same without the angle coordinate, and on the angle's own rate, 1e-8),
+// hence 1e-8 and 1e-7 here.
 TEST(EngineDynamics, FreeBodyIsExactWithAli3p) {
-  expect_free_body_exact(Formulation::ali3p, {1e-8, 1e-7});
+  expect_free_body_exact(Formulation::ali3p, {1e-8, 1e-7, 1e-7});
 }
 // Matrix-R with z = (A.x, A.y, theta) and the cog at A: the cog and the spin are
 // independent coordinates, so the trapezoidal rule on z is exact.

@@ -26,6 +26,8 @@ class Ali3p final : public FormulationBase {
     name_ = "ALI3-P";
     tmp_c_ = Eigen::VectorXd::Zero(model_->nc);
     alpha_ = alpha_proj_ = Eigen::VectorXd::Zero(model_->nc);  // sized here: step() must not allocate
+    refine_r_ = refine_dx_ = proj_qd_ = proj_qdd_ = Eigen::VectorXd::Zero(model_->nq);
+    refine_c_ = Eigen::VectorXd::Zero(model_->nc);
   }
 
   StepReport step(Data& d, double dt) override {
@@ -112,13 +114,23 @@ class Ali3p final : public FormulationBase {
     d.t = t1;
     trapezoidal_rates(d, dt);
     if (options_.alpha > 0.0 || options_.penalty_ratio >= kProjectionRatio) {
-      project(d, dt, alpha, alpha);
+      // The step's factorization weighs the constraints as the projections do: it serves
+      // them, refined against their matrix at the converged positions (project()).
+      // (A second sweep costs about what a factorization does on a small model: after
+      // one, the next 8 steps factorize; after a failure, the next 64.)
+      const bool reuse = reuse_holdoff_ == 0;
+      if (reuse_holdoff_ > 0) --reuse_holdoff_;
+      second_sweeps_ = false;
+      if (!project(d, dt, alpha, alpha, reuse))
+        reuse_holdoff_ = 64;
+      else if (second_sweeps_)
+        reuse_holdoff_ = 8;
     } else {
       if (dt != alpha_proj_dt_) {
         fill_alpha(4.0 * kProjectionRatio / (dt * dt), alpha_proj_);
         alpha_proj_dt_ = dt;
       }
-      project(d, dt, alpha, alpha_proj_);
+      project(d, dt, alpha, alpha_proj_, false);
     }
     advance_force_states(d, dt);
     return rep;
@@ -130,34 +142,93 @@ class Ali3p final : public FormulationBase {
   // 1.4e-9 for the car at 1e3). They factorize their own matrix anyway.
   static constexpr double kProjectionRatio = 1e6;
   // Mass-damping-stiffness orthogonal projections at the converged positions; `alpha`
-  // the step's penalty (the multipliers), `weight` the projections'.
-  void project(Data& d, double dt, const Eigen::VectorXd& alpha, const Eigen::VectorXd& weight) {
+  // the step's penalty (the multipliers), `weight` the projections'. With `reuse`, the
+  // factorization of the step's last Newton matrix (same weight) serves first; false
+  // when it did not (the matrix was factorized here after all).
+  bool project(Data& d, double dt, const Eigen::VectorXd& alpha, const Eigen::VectorXd& weight, bool reuse) {
     const double h2 = dt * dt / 4.0;
     const EvalContext x = ctx(d, d.q, d.qd, d.t);
     sys_.eval_constraints(x, true);
     sys_.eval_time_terms(x);
     d.lambda += alpha.cwiseProduct(sys_.phi);  // the multipliers of the converged positions
-    // The projections need the leading matrix at the converged positions: with an older
-    // Jacobian the projected velocities satisfy that one (error ~ update x velocity). The
-    // force tangents K and C only weigh the projection (its metric W = M + dt/2 C +
+    // The force tangents K and C only weigh the projection (its metric W = M + dt/2 C +
     // dt^2/4 K; any positive-definite W projects onto the same constraints): those of the
     // step's last tangent evaluation serve, and spare evaluating every force again.
-    sys_.assemble(1.0, dt / 2.0, h2, h2, weight.data());
-    int failed = -1;
-    if (!sys_.factorize(&failed)) return;  // keep the unprojected values
-    // Velocities: A qd* = W qd - dt^2/4 Phi_q^T alpha Phi_t.
-    tangent_times(d.qd.data(), dt, w_.data());
-    tmp_c_ = -h2 * weight.cwiseProduct(sys_.phi_t);
-    sys_.jac_transpose_add(tmp_c_.data(), w_.data());
-    sys_.solve(w_.data(), d.qd.data());
-    // Accelerations, with the projected velocities.
-    const EvalContext xv = ctx(d, d.q, d.qd, d.t);
-    sys_.eval_jdot(xv);
-    tangent_times(d.qdd.data(), dt, w_.data());
-    tmp_c_ = -h2 * weight.cwiseProduct(sys_.jdot + sys_.phi_tt);
-    sys_.jac_transpose_add(tmp_c_.data(), w_.data());
-    sys_.solve(w_.data(), d.qdd.data());
+    // Velocities: A qd* = W qd - dt^2/4 Phi_q^T alpha Phi_t; accelerations, with the
+    // projected velocities: A qdd* = W qdd - dt^2/4 Phi_q^T alpha (Phidot_q qd* + Phi_tt).
+    // With the reused factorization, refinement (refined()) must correct by less than
+    // 1e-3 of what the Newton tolerance leaves in the rates, 2/dt and 4/dt^2 times
+    // tolerance x scale (the car at 20 m/s: 5e-7 m/s and 1e-3 m/s^2 at most, in one
+    // sweep; its tolerance allows 5e-4 m/s and 0.9 m/s^2).
+    const double left = 1e-3 * options_.tolerance * update_scale(d.q);
+    proj_qd_ = d.qd;
+    proj_qdd_ = d.qdd;
+    for (int attempt = reuse ? 0 : 1; attempt < 2; ++attempt) {
+      const bool reused = attempt == 0;
+      if (!reused) {
+        // The projections need the leading matrix at the converged positions: with an
+        // older Jacobian the projected velocities satisfy that one (error ~ update x
+        // velocity).
+        sys_.assemble(1.0, dt / 2.0, h2, h2, weight.data());
+        int failed = -1;
+        if (!sys_.factorize(&failed)) {  // keep the unprojected values
+          d.qd = proj_qd_;
+          d.qdd = proj_qdd_;
+          return !reuse;
+        }
+        d.qd = proj_qd_;
+        d.qdd = proj_qdd_;
+      }
+      tangent_times(proj_qd_.data(), dt, w_.data());
+      tmp_c_ = -h2 * weight.cwiseProduct(sys_.phi_t);
+      sys_.jac_transpose_add(tmp_c_.data(), w_.data());
+      sys_.solve(w_.data(), d.qd.data());
+      if (reused && !refined(w_, d.qd, dt, weight, 2.0 / dt * left)) continue;
+      const EvalContext xv = ctx(d, d.q, d.qd, d.t);
+      sys_.eval_jdot(xv);
+      tangent_times(proj_qdd_.data(), dt, w_.data());
+      tmp_c_ = -h2 * weight.cwiseProduct(sys_.jdot + sys_.phi_tt);
+      sys_.jac_transpose_add(tmp_c_.data(), w_.data());
+      sys_.solve(w_.data(), d.qdd.data());
+      if (reused && !refined(w_, d.qdd, dt, weight, 4.0 / (dt * dt) * left)) continue;
+      return reused || !reuse;
+    }
+    return false;
   }
+
+  // One sweep of iterative refinement of A x = b, A = W + dt^2/4 Phi_q^T diag(weight)
+  // Phi_q at the converged positions, with the factorization of the step's Newton matrix
+  // (taken where it was factorized: the predictor, on a step that converges on it);
+  // returns the correction's inf-norm. A sweep shrinks the error by about penalty_ratio
+  // times the relative change of Phi_q between the two, which depends on the mechanism:
+  // measured 4e-7 for the car at 20 m/s (one sweep corrects its velocities by 5e-10 m/s);
+  // the scooter's spinning rim points leave 8e-3 m/s to correct, the double pendulum at
+  // tolerance 1e-12 does not contract at all.
+  double refine(const Eigen::VectorXd& b, Eigen::VectorXd& x, double dt, const Eigen::VectorXd& weight) {
+    const double h2 = dt * dt / 4.0;
+    tangent_times(x.data(), dt, refine_r_.data());
+    sys_.jac_times(x.data(), refine_c_.data());
+    refine_c_ = h2 * weight.cwiseProduct(refine_c_);
+    sys_.jac_transpose_add(refine_c_.data(), refine_r_.data());
+    refine_r_ = b - refine_r_;
+    sys_.solve(refine_r_.data(), refine_dx_.data());
+    x += refine_dx_;
+    return refine_dx_.lpNorm<Eigen::Infinity>();
+  }
+  // Refines x until a sweep corrects by less than `threshold`: after one sweep, or after a
+  // second that also halved the correction (the error left is then at most about the
+  // threshold). False otherwise: the caller factorizes.
+  bool refined(const Eigen::VectorXd& b, Eigen::VectorXd& x, double dt, const Eigen::VectorXd& weight, double threshold) {
+    const double first = refine(b, x, dt, weight);
+    if (first < threshold) return true;
+    const double second = refine(b, x, dt, weight);
+    second_sweeps_ = true;
+    return second < threshold && second < 0.5 * first;
+  }
+  bool second_sweeps_ = false;  // a projection of this step needed a second sweep
+  int reuse_holdoff_ = 0;  // steps before the projections try the Newton factorization again
+  Eigen::VectorXd proj_qd_, proj_qdd_;  // the unprojected rates
+  Eigen::VectorXd refine_r_, refine_dx_, refine_c_;
 
   Eigen::VectorXd tmp_c_;
   Eigen::VectorXd alpha_;  // per row, for alpha_dt_

@@ -20,6 +20,7 @@ EvalContext context_of(const Data& d) {
   x.t = d.t;
   x.q = d.q.data();
   x.qd = d.qd.data();
+  if (d.qdd.size()) x.qdd = d.qdd.data();
   if (d.force_state.size()) x.force_state = d.force_state.data();
   if (d.input_value.size()) {
     x.input_value = d.input_value.data();
@@ -37,7 +38,11 @@ double kinetic_energy(const Model& m, const Data& d) {
     for (int i = 0; i < k; ++i)
       for (int j = 0; j < k; ++j) t += d.qd[b.dofs[i]] * b.M(i, j) * d.qd[b.dofs[j]];
   }
-  return 0.5 * t;
+  t *= 0.5;
+  const EvalContext x = context_of(d);
+  for (const auto& f : m.forces)
+    if (f->inertial()) t += f->kinetic_energy(x);
+  return t;
 }
 
 double potential_energy(const Model& m, const Data& d) {

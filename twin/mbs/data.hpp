@@ -24,7 +24,7 @@ struct Data {
 };
 
 // Energies and violations, for reports and tests.
-double kinetic_energy(const Model& m, const Data& d);    // 1/2 qd^T M qd
+double kinetic_energy(const Model& m, const Data& d);    // 1/2 qd^T M qd + the inertial elements' share
 double potential_energy(const Model& m, const Data& d);  // gravity + stored spring energy
 struct ConstraintViolation {
   double position = 0.0;  // max |Phi|

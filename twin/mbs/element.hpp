@@ -24,6 +24,10 @@ struct EvalContext {
   double t = 0.0;
   const double* q = nullptr;
   const double* qd = nullptr;
+  // Accelerations, for the inertial force elements (Force::inertial()); null reads as
+  // zero (the acceleration problem evaluates Q at qdd = 0 and moves their inertia into
+  // its matrix).
+  const double* qdd = nullptr;
   // External inputs (kinematic guidance, tire forces...), by input index: value, first and
   // second time derivative. May be null when a model has no inputs.
   const double* input_value = nullptr;
@@ -88,9 +92,21 @@ class Constraint : public Element {
 
 // A generalized force Q(q, qd, t) over dofs(), with its tangent matrices K = -dQ/dq and
 // C = -dQ/dqd (cols() x cols(), row-major, caller-zeroed; null when not wanted).
+//
+// Inertial elements (a rotor spinning on a carrier body: kinetic energy that is not a
+// constant quadratic form in qd) are forces too: Q = -(d/dt dT/dqd - dT/dq), affine in
+// qdd (x.qdd), with the configuration-dependent mass block -dQ/dqdd from inertia(). The
+// formulations add that block wherever they use M as a matrix (leading matrices, the
+// projections' metric, the acceleration problem) and leave the residual M qdd - Q as it
+// is, Q carrying the element's share of the inertia.
 class Force : public Element {
  public:
   virtual void evaluate(const EvalContext& x, double* Q, double* K, double* C) const = 0;
+  virtual bool inertial() const { return false; }
+  // -dQ/dqdd (cols() x cols(), row-major, symmetric, caller-zeroed), at x.q.
+  virtual void inertia(const EvalContext& /*x*/, double* /*M*/) const {}
+  // The element's share of the kinetic energy (inertial elements).
+  virtual double kinetic_energy(const EvalContext& /*x*/) const { return 0.0; }
   // Elements with internal state (a tire's deflection, a stick-slip state): its size,
   // its initial value, and its update over a converged step (x at the end of the step,
   // x.dt the step; s holds the state at the start and receives the one at the end). The

@@ -154,6 +154,9 @@ class FormulationBase : public Integrator {
   // floor, 100 eps max |q| / tolerance, keeps the test above the round-off of far-away
   // coordinates. For a mechanism around the origin s is max |q|, as before.
   double scaled_update(const Eigen::VectorXd& dq, const Eigen::VectorXd& q) const {
+    return dq.lpNorm<Eigen::Infinity>() / update_scale(q);
+  }
+  double update_scale(const Eigen::VectorXd& q) const {
     double extent = 1.0, far = 0.0;
     for (const auto& axis : point_axes_) {
       if (axis.empty()) continue;
@@ -164,7 +167,7 @@ class FormulationBase : public Integrator {
     }
     for (int i : distance_coords_) extent = std::max(extent, std::abs(q[i]));
     const double floor = 100.0 * std::numeric_limits<double>::epsilon() * far / options_.tolerance;
-    return dq.lpNorm<Eigen::Infinity>() / std::max(extent, floor);
+    return std::max(extent, floor);
   }
   double position_scale(const Eigen::VectorXd& q) const {
     double s = 1.0;
@@ -174,7 +177,7 @@ class FormulationBase : public Integrator {
   std::vector<int> scaled_coords_;
   std::vector<std::vector<int>> point_axes_;  // per axis, the moving points' coordinates
   std::vector<int> distance_coords_;
-  Eigen::VectorXd start_q_, start_qd_, start_qdd_, start_lambda_, tangent_scratch_;
+  Eigen::VectorXd start_q_, start_qd_, start_qdd_, start_lambda_;
   Eigen::VectorXd pred_qd_, e_;  // qd_n + dt qdd_n, and the correction of the predictor
   double mass_scale_;  // mean diagonal of M
   Eigen::VectorXd row_scale_;  // nc: mass_scale / |Phi_q row|^2 at q0

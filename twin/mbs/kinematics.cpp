@@ -23,7 +23,7 @@ FormulationBase::FormulationBase(std::shared_ptr<const Model> m, const Integrato
       for (int k = 0; k < model_->dim; ++k) point_axes_[static_cast<size_t>(k)].push_back(p.coord + k);
   const int n = model_->nq, c = model_->nc;
   r_ = dq_ = w_ = Eigen::VectorXd::Zero(n);
-  start_q_ = start_qd_ = start_qdd_ = tangent_scratch_ = pred_qd_ = e_ = Eigen::VectorXd::Zero(n);
+  start_q_ = start_qd_ = start_qdd_ = pred_qd_ = e_ = Eigen::VectorXd::Zero(n);
   start_lambda_ = Eigen::VectorXd::Zero(c);
   sigma_ = Eigen::VectorXd::Zero(c);
   // Row norms of Phi_q at the initial positions, from the element Jacobian blocks.
@@ -114,16 +114,8 @@ StepReport FormulationBase::fail(Data& d, StepReport& rep, int iterations, const
 }
 
 void FormulationBase::tangent_times(const double* v, double dt, double* out) {
-  Eigen::Map<Eigen::VectorXd> o(out, model_->nq);
-  o.setZero();
-  sys_.mass_add(v, out);
-  if (model_->forces.empty()) return;
-  tangent_scratch_.setZero();
-  sys_.damping_add(v, tangent_scratch_.data());
-  o += dt / 2.0 * tangent_scratch_;
-  tangent_scratch_.setZero();
-  sys_.stiffness_add(v, tangent_scratch_.data());
-  o += dt * dt / 4.0 * tangent_scratch_;
+  std::fill_n(out, model_->nq, 0.0);
+  sys_.tangent_add(dt / 2.0, dt * dt / 4.0, v, out);
 }
 
 void FormulationBase::fill_alpha(double factor, Eigen::VectorXd& alpha) const {
@@ -222,6 +214,7 @@ void FormulationBase::solve_velocities(Data& d) {
   const EvalContext x = ctx(d, d.q, d.qd, d.t);
   sys_.eval_constraints(x, true);
   sys_.eval_time_terms(x);
+  sys_.eval_inertia(x);  // the metric M includes the inertial elements' blocks
   const Eigen::VectorXd qd_target = d.qd;
   // (M + eps I + alpha (Phi_q^T Phi_q + G)) qd = (M + eps) qd0 - Phi_q^T (alpha Phi_t + sigma)
   //                                               + G (alpha v_g - sigma_g)
@@ -237,6 +230,7 @@ void FormulationBase::solve_velocities(Data& d) {
   for (int it = 0; it < 50; ++it) {
     r_.setZero();
     sys_.mass_add(qd_target.data(), r_.data());
+    sys_.inertia_add(qd_target.data(), r_.data());
     r_ += eps * qd_target;
     wq = alpha.cwiseProduct(sys_.phi_t) + sigma_;
     w_.setZero();
@@ -280,11 +274,14 @@ void FormulationBase::solve_velocities(Data& d) {
 void FormulationBase::solve_accelerations(Data& d) {
   const Model& m = *model_;
   const Eigen::VectorXd& alpha = alpha_kin_;
-  const EvalContext x = ctx(d, d.q, d.qd, d.t);
+  EvalContext x = ctx(d, d.q, d.qd, d.t);
   sys_.eval_constraints(x, true);
   sys_.eval_time_terms(x);
   sys_.eval_jdot(x);
+  // Q at qdd = 0: the inertial elements' share, -M_e qdd, moves to the matrix.
+  x.qdd = nullptr;
   sys_.eval_forces(x, false);
+  sys_.eval_inertia(x);
   sys_.assemble(1.0, 0.0, 0.0, 1.0, alpha.data());
   int failed = -1;
   if (!sys_.factorize(&failed)) singular(failed, "the leading matrix M + Phi_q^T alpha Phi_q");

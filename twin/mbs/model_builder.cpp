@@ -1,5 +1,7 @@
 #include "twin/mbs/model_builder.hpp"
 
+#include "twin/mbs/rotor.hpp"
+
 #include <Eigen/Dense>
 #include <cmath>
 #include <sstream>
@@ -470,36 +472,92 @@ int ModelBuilder::add_spatial_body(const std::string& name, const std::vector<Po
   info.mass = mass;
   info.origin_ref = o_ref;
   info.basis_ref = X;
-  const Vec3 g = cog - o_ref;
+  info.cog_local = Xi * (cog - o_ref);
+  ColumnMap bc;
+  LocalExpr o = compile(ex.origin, bc);
+  info.origin = globalize(o);
+  for (const auto& e : ex.basis) info.basis.push_back(globalize(compile(e, bc)));
+  bodies_.push_back(info);
+  body_exprs_.push_back(ex);
+  const int body = static_cast<int>(bodies_.size()) - 1;
+  add_spatial_mass(body, name, mass, cog, inertia_cog);
+  return body;
+}
+
+void ModelBuilder::add_spatial_mass(int body, const std::string& label, double mass, const Vec3& cog,
+                                    const Mat3& inertia_cog) {
+  if (!(mass > 0.0)) return;
+  const BodyInfo& info = bodies_.at(static_cast<size_t>(body));
+  const BodyExprs& ex = body_exprs_.at(static_cast<size_t>(body));
+  const Mat3 Xi = info.basis_ref.inverse();
+  const Vec3 g = cog - info.origin_ref;
   const Vec3 cbar = Xi * g;
-  info.cog_local = cbar;
   ColumnMap bc;
   LocalExpr o = compile(ex.origin, bc);
   std::vector<LocalExpr> bl;
   for (const auto& e : ex.basis) bl.push_back(compile(e, bc));
-  info.origin = globalize(o);
-  for (const auto& e : bl) info.basis.push_back(globalize(e));
-  if (mass > 0.0) {
-    // Second moments about the cog from the inertia tensor: J = tr(I)/2 E - I.
-    const Mat3 Jcog = 0.5 * inertia_cog.trace() * Mat3::Identity() - inertia_cog;
-    const Mat3 J = Xi * (Jcog + mass * g * g.transpose()) * Xi.transpose();
-    const int n = static_cast<int>(bc.dofs().size());
-    const Eigen::MatrixXd A0 = expr_matrix(o, n, 3);
-    std::vector<Eigen::MatrixXd> A;
-    for (const auto& e : bl) A.push_back(expr_matrix(e, n, 3));
-    Eigen::MatrixXd M = mass * A0.transpose() * A0;
-    Eigen::MatrixXd C = mass * A0;
-    for (int a = 0; a < 3; ++a) {
-      M += mass * cbar[a] * (A0.transpose() * A[a] + A[a].transpose() * A0);
-      C += mass * cbar[a] * A[a];
-      for (int b = 0; b < 3; ++b) M += J(a, b) * A[a].transpose() * A[b];
-    }
-    add_mass_block(name, bc.dofs(), M);
-    add_gravity_terms(bc.dofs(), C);
+  // Second moments about the cog from the inertia tensor: J = tr(I)/2 E - I.
+  const Mat3 Jcog = 0.5 * inertia_cog.trace() * Mat3::Identity() - inertia_cog;
+  const Mat3 J = Xi * (Jcog + mass * g * g.transpose()) * Xi.transpose();
+  const int n = static_cast<int>(bc.dofs().size());
+  const Eigen::MatrixXd A0 = expr_matrix(o, n, 3);
+  std::vector<Eigen::MatrixXd> A;
+  for (const auto& e : bl) A.push_back(expr_matrix(e, n, 3));
+  Eigen::MatrixXd M = mass * A0.transpose() * A0;
+  Eigen::MatrixXd C = mass * A0;
+  for (int a = 0; a < 3; ++a) {
+    M += mass * cbar[a] * (A0.transpose() * A[a] + A[a].transpose() * A0);
+    C += mass * cbar[a] * A[a];
+    for (int b = 0; b < 3; ++b) M += J(a, b) * A[a].transpose() * A[b];
   }
-  bodies_.push_back(info);
-  body_exprs_.push_back(ex);
-  return static_cast<int>(bodies_.size()) - 1;
+  add_mass_block(label, bc.dofs(), M);
+  add_gravity_terms(bc.dofs(), C);
+}
+
+CoordId ModelBuilder::add_rotor(const std::string& name, int carrier, VectorId axis, VectorId reference,
+                                double mass, const Vec3& cog, const Mat3& inertia_cog,
+                                const std::string& spin, double initial_angle, const std::string& where) {
+  check_name(name, where);
+  const std::string what = at(where) + "rotor '" + name + "': ";
+  if (dim_ != 3) throw ModelError(what + "a rotor needs a spatial model (dimension: 3)");
+  if (carrier < 0 || static_cast<size_t>(carrier) >= bodies_.size() ||
+      body_exprs_[static_cast<size_t>(carrier)].basis.size() != 3)
+    throw ModelError(what + "its carrier must be a spatial body");
+  const VectorInfo& va = vectors_.at(axis.index);
+  const VectorInfo& vr = vectors_.at(reference.index);
+  if (va.fixed || vr.fixed) throw ModelError(what + "the axis and the reference must be moving unit vectors of the carrier");
+  const Vec3 a = va.direction;
+  if (std::abs(a.dot(vr.direction)) > 1e-9)
+    throw ModelError(what + "the carrier's reference vector '" + vr.name + "' must be perpendicular to the axis '" + va.name + "'");
+  if (!(mass >= 0.0) || !std::isfinite(mass) || !inertia_cog.allFinite() || !finite(cog))
+    throw ModelError(what + "mass, cog and inertia must be finite, mass >= 0");
+  // Balanced and axially symmetric: I a = Is a and I = It on the plane normal to a, or the
+  // rotor's inertia would turn with its spin.
+  const double is = a.dot(inertia_cog * a);
+  const Mat3 P = Mat3::Identity() - a * a.transpose();
+  const double it = 0.5 * (P * inertia_cog * P).trace();
+  const Mat3 sym = it * P + is * a * a.transpose();
+  if ((inertia_cog - sym).norm() > 1e-9 * std::max(1e-12, inertia_cog.norm()))
+    throw ModelError(what + "its inertia must be symmetric about its axis (axial " + std::to_string(is) +
+                     ", transverse " + std::to_string(it) + " kg m^2 expected on the principal axes)");
+  if (!(is > 0.0)) throw ModelError(what + "its axial inertia must be > 0");
+  if (!std::isfinite(initial_angle)) throw ModelError(what + "the initial angle of '" + spin + "' must be finite");
+  // The rotor's rigid part (mass, transverse inertia, axial inertia times the carrier's
+  // own rate about the axis) moves with the carrier.
+  add_spatial_mass(carrier, "rotor " + name, mass, cog, sym);
+  check_name(spin, where);
+  const int c = add_coordinate(spin, CoordinateKind::angle, initial_angle);
+  coord_where_.back() = where;
+  add_mass_block("rotor " + name, {c}, Eigen::MatrixXd::Constant(1, 1, is));
+  auto f = make_rotor_coupling(is);
+  std::vector<int> dofs;
+  for (int k = 0; k < 3; ++k) dofs.push_back(vector_coord(axis, k, where).index);
+  for (int k = 0; k < 3; ++k) dofs.push_back(vector_coord(reference, k, where).index);
+  dofs.push_back(c);
+  f->set_dofs(std::move(dofs));
+  f->set_label("rotor '" + name + "' (gyroscopic coupling)");
+  add_force(std::move(f));
+  return CoordId{c};
 }
 
 void ModelBuilder::add_point_mass(PointId p, double mass, const std::string& where) {

@@ -90,6 +90,16 @@ class ModelBuilder {
   int add_spatial_body(const std::string& name, const std::vector<PointId>& points,
                        const std::vector<VectorId>& vectors, double mass, const Vec3& cog,
                        const Mat3& inertia_cog, const std::string& where = {});
+  // A balanced rotor on a spatial body `carrier` (a wheel on its knuckle): axis and
+  // reference are unit vectors of the carrier, perpendicular; the inertia tensor about
+  // the cog (world axes, initial configuration) must be symmetric about the axis. Adds
+  // the coordinate `spin`, the rotor's angle from `reference` about the axis (no
+  // equation: the rotor has no unit vectors of its own), lumps its mass and transverse
+  // inertia into the carrier and adds the gyroscopic coupling (twin/mbs/rotor.hpp).
+  // Material points of the rotor off its axis cannot be referred to.
+  CoordId add_rotor(const std::string& name, int carrier, VectorId axis, VectorId reference, double mass,
+                    const Vec3& cog, const Mat3& inertia_cog, const std::string& spin,
+                    double initial_angle = 0.0, const std::string& where = {});
   void add_point_mass(PointId p, double mass, const std::string& where = {});
   std::optional<int> find_body(const std::string& name) const;
   // The material point of a body that is at world_ref in the initial configuration.
@@ -169,6 +179,9 @@ class ModelBuilder {
   Vec3 value_at_initial(const VecExpr& e) const;
   void add_mass_block(const std::string& body, const std::vector<int>& dofs,
                       const Eigen::MatrixXd& M);
+  // A rigid mass (cog in world coordinates, inertia about it in world axes, at the
+  // initial configuration) moving with the spatial body `body`.
+  void add_spatial_mass(int body, const std::string& label, double mass, const Vec3& cog, const Mat3& inertia_cog);
   void add_gravity_terms(const std::vector<int>& dofs, const Eigen::MatrixXd& C_mean_mass);
 
   std::string name_, source_ = "<builder>";

@@ -26,6 +26,7 @@ System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   jac_.assign(static_cast<size_t>(off), 0.0);
   int koff = 0, qoff = 0;
   for (const auto& f : m.forces) {
+    if (f->inertial()) inertial_.push_back(static_cast<int>(force_offset_.size()));
     force_offset_.push_back(koff);
     force_q_offset_.push_back(qoff);
     koff += f->cols() * f->cols();
@@ -33,6 +34,7 @@ System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   }
   K_.assign(static_cast<size_t>(koff), 0.0);
   C_.assign(static_cast<size_t>(koff), 0.0);
+  Mi_.assign(static_cast<size_t>(koff), 0.0);
   Qf_.assign(static_cast<size_t>(qoff), 0.0);
   {
     std::vector<std::map<int, double>> rows(static_cast<size_t>(m.nq));
@@ -59,6 +61,7 @@ EvalContext System::context(const Data& d, const double* q, const double* qd, do
   x.t = t;
   x.q = q;
   x.qd = qd;
+  x.qdd = d.qdd.size() ? d.qdd.data() : nullptr;
   x.trig = trig_.data();
   if (d.force_state.size()) x.force_state = d.force_state.data();
   if (d.input_value.size()) {
@@ -197,12 +200,22 @@ void System::eval_forces(const EvalContext& x, bool tangents) {
     const auto& dofs = f->dofs();
     for (size_t a = 0; a < dofs.size(); ++a) Q[dofs[a]] += q[a];
   }
+  if (tangents) eval_inertia(x);
   // A NaN from a finite state stops the run naming the element that produced it (v - v
   // is 0 for finite v). From a state that is itself not finite (a diverging Newton
   // iteration), the step fails as it would anyway and the caller can retry it smaller.
   double bad = 0.0;
   for (double v : Qf_) bad += v - v;
   if (bad != 0.0) report_non_finite_force(x);
+}
+
+void System::eval_inertia(const EvalContext& x) {
+  for (int i : inertial_) {
+    const size_t k = static_cast<size_t>(m_.forces[static_cast<size_t>(i)]->cols());
+    double* B = Mi_.data() + force_offset_[static_cast<size_t>(i)];
+    std::fill_n(B, k * k, 0.0);
+    m_.forces[static_cast<size_t>(i)]->inertia(x, B);
+  }
 }
 
 void System::report_non_finite_force(const EvalContext& x) const {
@@ -260,14 +273,26 @@ void System::mass_add(const double* v, double* out) const {
   }
 }
 
-void System::damping_add(const double* v, double* out) const {
-  for (size_t i = 0; i < m_.forces.size(); ++i)
-    block_add(m_.forces[i]->dofs(), C_.data() + force_offset_[i], v, out);
+void System::inertia_add(const double* v, double* out) const {
+  for (int i : inertial_)
+    block_add(m_.forces[static_cast<size_t>(i)]->dofs(), Mi_.data() + force_offset_[static_cast<size_t>(i)], v, out);
 }
 
-void System::stiffness_add(const double* v, double* out) const {
-  for (size_t i = 0; i < m_.forces.size(); ++i)
-    block_add(m_.forces[i]->dofs(), K_.data() + force_offset_[i], v, out);
+void System::tangent_add(double cc, double ck, const double* v, double* out) const {
+  mass_add(v, out);
+  // One pass over each force block: (Mi + cc C + ck K) v.
+  for (size_t i = 0; i < m_.forces.size(); ++i) {
+    const std::vector<int>& dofs = m_.forces[i]->dofs();
+    const int k = static_cast<int>(dofs.size());
+    const double* C = C_.data() + force_offset_[i];
+    const double* K = K_.data() + force_offset_[i];
+    for (int a = 0; a < k; ++a) {
+      double s = 0.0;
+      for (int c = 0; c < k; ++c) s += (cc * C[a * k + c] + ck * K[a * k + c]) * v[dofs[c]];
+      out[dofs[a]] += s;
+    }
+  }
+  inertia_add(v, out);
 }
 
 Eigen::VectorXd System::row_norms_squared() const {
@@ -312,6 +337,8 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
       for (int k = l.begin; k < l.end; ++k) values[ps[k]] += wa * Jr[k];
     }
   }
+  if (cm != 0.0)
+    for (int i : inertial_) scatter(force_blocks_[static_cast<size_t>(i)], Mi_.data() + force_offset_[static_cast<size_t>(i)], cm, values);
   for (size_t i = 0; i < m_.forces.size(); ++i) {
     if (ck != 0.0) scatter(force_blocks_[i], K_.data() + force_offset_[i], ck, values);
     if (cc != 0.0) scatter(force_blocks_[i], C_.data() + force_offset_[i], cc, values);

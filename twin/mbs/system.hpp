@@ -2,6 +2,7 @@
 // Evaluation of a Model's constraints and forces at a state, and assembly of the
 // symmetric system matrices every formulation solves with:
 //   A = cm M + cc C + ck K + cj Phi_q^T diag(w) Phi_q
+// (M with the inertial force elements' mass blocks, Force::inertia, as last evaluated)
 // over one sparsity pattern fixed per model (mass blocks, constraint blocks, force blocks,
 // the diagonal), so the symbolic factorization is done once and a step never allocates.
 // Non-symmetric tangents (friction, some dampers) enter through their symmetric part: the
@@ -38,13 +39,16 @@ class System {
   // Throws std::runtime_error naming the element (and the time) when a force is not finite
   // at a finite state.
   void eval_forces(const EvalContext& x, bool tangents);
+  // The inertial elements' mass blocks alone (eval_forces with tangents includes them).
+  void eval_inertia(const EvalContext& x);
 
-  // out = Phi_q v (nc); out += Phi_q^T w (nq); out += M v (nq); out += C v, K v (nq).
+  // out = Phi_q v (nc); out += Phi_q^T w (nq); out += M v (nq).
   void jac_times(const double* v, double* out) const;
   void jac_transpose_add(const double* w, double* out) const;
-  void mass_add(const double* v, double* out) const;
-  void damping_add(const double* v, double* out) const;
-  void stiffness_add(const double* v, double* out) const;
+  void mass_add(const double* v, double* out) const;  // the constant M only
+  void inertia_add(const double* v, double* out) const;  // the inertial elements' blocks
+  // out += (M + inertia blocks + cc C + ck K) v, in one pass over each force block.
+  void tangent_add(double cc, double ck, const double* v, double* out) const;
 
   // Assembles A into the solver's values (row_weight: per constraint row, null = 1), then
   // optionally adds a diagonal, then factorizes.
@@ -97,6 +101,8 @@ class System {
   std::vector<int> force_offset_;  // force i: cols x cols blocks in K_ and C_, cols in Qf_
   std::vector<int> force_q_offset_;
   std::vector<double> K_, C_, Qf_;
+  std::vector<double> Mi_;     // inertial elements' -dQ/dqdd, at force_offset_
+  std::vector<int> inertial_;  // indices of the inertial force elements
   std::vector<Block> mass_blocks_, constraint_blocks_, force_blocks_;
   std::vector<int> diag_slot_;
   std::vector<double> mass_values_;  // M scattered into the pattern, once

@@ -10,9 +10,11 @@
 #     knuckle's steering arm to the rack end;
 #   - rear: MacPherson per side. The knuckle carries the strut tube: the strut's top mount
 #     on the chassis slides on the strut axis; a lower A-arm (two links) and a toe link;
-#   - each wheel is a body sharing the knuckle's centre point and axle vector (a revolute
-#     joint with no equation); its spin is the angle theta_xx from the knuckle's forward
-#     vector to the wheel's rim vector, where the brakes and the engine act;
+#   - each wheel is a rotor on its knuckle's axle vector (bodies: type rotor): its spin
+#     theta_xx is a coordinate with no equation and no rim vector turning with it; the
+#     wheel's mass and transverse inertia move with the knuckle, its spin inertia couples
+#     to the knuckle's rotation (gyroscopic moments, twin/mbs/rotor.hpp); the brakes and
+#     the engine act on theta_xx;
 #   - steering kinematically guided by the measured steer angle: the rack end of each
 #     tie rod is driven along the chassis's y axis by rack = -steering_arm * steer, so
 #     the road-wheel angles follow from the linkage (parallel steering, a little bump
@@ -72,14 +74,6 @@ vectors:
   k_rl: [1, 0, 0]
   a_rr: [0, 1, 0]
   k_rr: [1, 0, 0]
-  e_fl: [1, 0, 0]                   # wheels: two rim directions each
-  f_fl: [0, 0, 1]
-  e_fr: [1, 0, 0]
-  f_fr: [0, 0, 1]
-  e_rl: [1, 0, 0]
-  f_rl: [0, 0, 1]
-  e_rr: [1, 0, 0]
-  f_rr: [0, 0, 1]
 
 bodies:
   chassis: {type: spatial_body, points: [O], vectors: [ux, uy, uz], mass: 830, cog: [0.0166, 0, 0.532],
@@ -92,13 +86,13 @@ bodies:
                inertia: [0.25, 0.25, 0.1]}
   knuckle_rr: {type: spatial_body, points: [C_rr, L_rr], vectors: [a_rr, k_rr], mass: 16, cog: [-1.265, -0.60, 0.27],
                inertia: [0.25, 0.25, 0.1]}
-  wheel_fl: {type: spatial_body, points: [C_fl], vectors: [a_fl, e_fl, f_fl], mass: 14, cog: [1.035, 0.65, 0.275],
+  wheel_fl: {type: rotor, carrier: knuckle_fl, axis: a_fl, spin: theta_fl, mass: 14, cog: [1.035, 0.65, 0.275],
              inertia: [0.3, 0.5, 0.3]}
-  wheel_fr: {type: spatial_body, points: [C_fr], vectors: [a_fr, e_fr, f_fr], mass: 14, cog: [1.035, -0.65, 0.275],
+  wheel_fr: {type: rotor, carrier: knuckle_fr, axis: a_fr, spin: theta_fr, mass: 14, cog: [1.035, -0.65, 0.275],
              inertia: [0.3, 0.5, 0.3]}
-  wheel_rl: {type: spatial_body, points: [C_rl], vectors: [a_rl, e_rl, f_rl], mass: 14, cog: [-1.265, 0.65, 0.277],
+  wheel_rl: {type: rotor, carrier: knuckle_rl, axis: a_rl, spin: theta_rl, mass: 14, cog: [-1.265, 0.65, 0.277],
              inertia: [0.3, 0.5, 0.3]}
-  wheel_rr: {type: spatial_body, points: [C_rr], vectors: [a_rr, e_rr, f_rr], mass: 14, cog: [-1.265, -0.65, 0.277],
+  wheel_rr: {type: rotor, carrier: knuckle_rr, axis: a_rr, spin: theta_rr, mass: 14, cog: [-1.265, -0.65, 0.277],
              inertia: [0.3, 0.5, 0.3]}
 
 joints:
@@ -134,10 +128,6 @@ joints:
   toe_rr: {type: link, points: [{body: knuckle_rr, at: [-1.395, -0.60, 0.14]}, {body: chassis, at: [-1.395, -0.25, 0.15]}]}
 
 coordinates:
-  theta_fl: {type: angle, from: k_fl, to: e_fl, axis: a_fl, initial: 0}   # wheel spins, rad (forward rolling +)
-  theta_fr: {type: angle, from: k_fr, to: e_fr, axis: a_fr, initial: 0}
-  theta_rl: {type: angle, from: k_rl, to: e_rl, axis: a_rl, initial: 0}
-  theta_rr: {type: angle, from: k_rr, to: e_rr, axis: a_rr, initial: 0}
   # Rack travel (m, left +), measured from its centred position in the chassis.
   rack_fl: {type: distance, points: [{body: chassis, at: [0.905, 0.26, 0.20]}, R_fl], axis: uy, initial: 0}
   rack_fr: {type: distance, points: [{body: chassis, at: [0.905, -0.26, 0.20]}, R_fr], axis: uy, initial: 0}
@@ -167,10 +157,10 @@ forces:
   spring_fr: {type: coordinate_spring_damper, coordinate: spring_len_fr, stiffness: 20000, damping: 1300, preload: -2285}
   spring_rl: {type: coordinate_spring_damper, coordinate: spring_len_rl, stiffness: 18000, damping: 1100, preload: -1812}
   spring_rr: {type: coordinate_spring_damper, coordinate: spring_len_rr, stiffness: 18000, damping: 1100, preload: -1812}
-  tire_fl: {type: wheel, centre: C_fl, axle: a_fl, rim: e_fl, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
-  tire_fr: {type: wheel, centre: C_fr, axle: a_fr, rim: e_fr, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
-  tire_rl: {type: wheel, centre: C_rl, axle: a_rl, rim: e_rl, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
-  tire_rr: {type: wheel, centre: C_rr, axle: a_rr, rim: e_rr, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
+  tire_fl: {type: wheel, centre: C_fl, axle: a_fl, rotor: wheel_fl, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
+  tire_fr: {type: wheel, centre: C_fr, axle: a_fr, rotor: wheel_fr, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
+  tire_rl: {type: wheel, centre: C_rl, axle: a_rl, rotor: wheel_rl, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
+  tire_rr: {type: wheel, centre: C_rr, axle: a_rr, rotor: wheel_rr, radius: 0.289, stiffness: 180000, damping: 300, tire: tire}
   engine:
     type: engine_gearbox
     coordinates: [theta_rl, theta_rr]
@@ -209,10 +199,3 @@ solver:
   # Newton stops when its update is below 1e-7 times the car's extent (2.3 m): after the
   # 78 m of the J-turn inputs the car ends 1 um from where the 1e-11 run ends.
   tolerance: 1e-7
-  # Penalty 1e3 x M instead of 1e6 (solver.penalty_ratio): the matrix factorized at a
-  # step's first iteration is turned by the rim vectors' predictor error, (omega dt)^3 / 6
-  # = 6e-5 rad at 70 rad/s, and the iterations that reuse it contract by about that times
-  # sqrt(ratio). With 1e6 they stopped converging above ~70 rad/s and every iteration had
-  # to refactorize (2.3 factorizations and 2.3 iterations per step at 20 m/s); with 1e3,
-  # 1 and 2 (the predictor turns the rim vectors); the multipliers still converge by 1e-3 per iteration (docs/vehicle-models.md).
-  penalty_ratio: 1e3

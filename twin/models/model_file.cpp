@@ -281,7 +281,7 @@ struct Entry {
   int line = 0;
 };
 
-enum class Kind { point, vector, coordinate, body, point_mass, input };
+enum class Kind { point, vector, coordinate, body, point_mass, input, rotor };
 const char* kind_name(Kind k) {
   switch (k) {
     case Kind::point: return "a point";
@@ -290,6 +290,7 @@ const char* kind_name(Kind k) {
     case Kind::body: return "a body";
     case Kind::point_mass: return "a point mass";
     case Kind::input: return "an input";
+    case Kind::rotor: return "a rotor";
   }
   return "?";
 }
@@ -707,6 +708,7 @@ class Compiler {
   void points(const YAML::Node& s);
   void vectors(const YAML::Node& s);
   void bodies(const YAML::Node& s);
+  void rotor(const Entry& e, const std::string& what);
   void coordinates(const YAML::Node& s);
   void inputs(const YAML::Node& s);
   void joints(const YAML::Node& s);
@@ -740,6 +742,8 @@ class Compiler {
   std::map<std::string, int> labels_, output_names_;
   std::map<std::string, int> vector_line_;       // moving vectors, to check they have a body
   std::set<int> vectors_in_bodies_;
+  std::map<std::string, std::vector<VectorId>> body_vectors_;  // spatial bodies' listed unit vectors
+  std::map<std::string, twin::models::RotorSpin> rotors_;
 };
 
 Model Compiler::compile(const YAML::Node& root) {
@@ -878,12 +882,12 @@ Mat3 Compiler::inertia_tensor(const YAML::Node& n, const std::string& what) {
 }
 
 void Compiler::bodies(const YAML::Node& s) {
-  static const Keys types = {"bar", "planar_body", "spatial_body", "point_mass"};
+  static const Keys types = {"bar", "planar_body", "spatial_body", "point_mass", "rotor"};
   for (const Entry& e : entries(s, "bodies")) {
     Context ctx(*this, e.line);
     const std::string what = "body '" + e.name + "'";
     const std::string type = type_of(e.value, what, types);
-    declare(e, type == "point_mass" ? Kind::point_mass : Kind::body);
+    declare(e, type == "point_mass" ? Kind::point_mass : type == "rotor" ? Kind::rotor : Kind::body);
     const std::string w = where_line(e.line);
     auto point_list = [&](const Fields& f, std::size_t min, std::size_t max) {
       const std::string pw = "'points' of " + what;
@@ -936,6 +940,9 @@ void Compiler::bodies(const YAML::Node& s) {
       const Mat3 I = inertia_tensor(need(f, "inertia", "kg m^2 about the cog, world axes"), "'inertia' of " + what);
       guard(e.line, [&] { return b_->add_spatial_body(e.name, pts, vecs, m, cog, I, w); });
       for (VectorId v : vecs) vectors_in_bodies_.insert(v.index);
+      body_vectors_[e.name] = vecs;
+    } else if (type == "rotor") {
+      rotor(e, what);
     } else {  // point_mass
       const Fields f = fields(e.value, what, {"type", "point", "mass"});
       const PointId p = moving_point(need(f, "point", "the moving point that carries the mass"), "'point' of " + what);
@@ -943,6 +950,47 @@ void Compiler::bodies(const YAML::Node& s) {
       guard(e.line, [&] { b_->add_point_mass(p, m, w); });
     }
   }
+}
+
+// A balanced rotor on a spatial body (a wheel on its knuckle): its spin is a coordinate of
+// its own, and its mass and transverse inertia move with the carrier (ModelBuilder::add_rotor).
+void Compiler::rotor(const Entry& e, const std::string& what) {
+  if (dim_ != 3) fail(e.value, what + ": a rotor needs a spatial model (dimension: 3)");
+  const Fields f = fields(e.value, what, {"type", "carrier", "axis", "reference", "spin", "mass", "cog", "inertia"});
+  const YAML::Node cn = need(f, "carrier", "the spatial_body it spins on");
+  const int carrier = body(cn, "'carrier' of " + what);
+  const auto bv = body_vectors_.find(cn.Scalar());
+  if (bv == body_vectors_.end()) fail(cn, what + ": its carrier '" + cn.Scalar() + "' must be a spatial_body");
+  const auto of_carrier = [&](const YAML::Node& n, const std::string& key) {
+    const VectorId v = vector(n, "'" + key + "' of " + what);
+    for (VectorId u : bv->second)
+      if (u.index == v.index) return v;
+    fail(n, what + ": '" + key + "' must be one of the carrier's unit vectors (" + cn.Scalar() + ": 'vectors')");
+  };
+  const VectorId axis = of_carrier(need(f, "axis", "the carrier's unit vector along the spin axis"), "axis");
+  std::optional<VectorId> reference;
+  if (f.has("reference")) {
+    reference = of_carrier(f.get("reference"), "reference");
+  } else {  // the first of the carrier's unit vectors perpendicular to the axis
+    for (VectorId u : bv->second)
+      if (std::abs(b_->vector(u).direction.dot(b_->vector(axis).direction)) < 1e-9) {
+        reference = u;
+        break;
+      }
+    if (!reference)
+      fail(e.value, what + ": the carrier '" + cn.Scalar() + "' has no unit vector perpendicular to the axis (the spin angle is measured from one; add it to its 'vectors')");
+  }
+  const YAML::Node sn = need(f, "spin", "the name of its spin coordinate (rad, about the axis, relative to the carrier)");
+  const std::string spin = scalar(sn, "'spin' of " + what, "a new coordinate name");
+  if (auto it = names_.find(spin); it != names_.end())
+    fail(sn, what + ": 'spin' '" + spin + "' is already " + kind_name(it->second.kind) + " at line " + std::to_string(it->second.line));
+  names_[spin] = {Kind::coordinate, line(sn)};
+  lists_[Kind::coordinate].push_back(spin);
+  const double m = number_min(need(f, "mass", "kg"), "'mass' of " + what, 0.0, false);
+  const Vec3 cog = vec(need(f, "cog", "its centre of mass [x, y, z] on its axis, m, world, in the initial configuration"), "'cog' of " + what);
+  const Mat3 I = inertia_tensor(need(f, "inertia", "kg m^2 about the cog, world axes, symmetric about the axis"), "'inertia' of " + what);
+  const CoordId c = guard(e.line, [&] { return b_->add_rotor(e.name, carrier, axis, *reference, m, cog, I, spin, 0.0, where_line(e.line)); });
+  rotors_[e.name] = {*reference, c};
 }
 
 // ---- relative coordinates -------------------------------------------------------------------
@@ -1482,18 +1530,28 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
   const bool planar = dim_ == 2;
   const Fields f = planar ? fields(e.value, what, {"type", "centre", "rim", "radius", "stiffness", "damping", "tire",
                                                    "rolling_resistance", "road_y", "contact"})
-                          : fields(e.value, what, {"type", "centre", "axle", "rim", "radius", "stiffness", "damping",
+                          : fields(e.value, what, {"type", "centre", "axle", "rim", "rotor", "radius", "stiffness", "damping",
                                                    "tire", "rolling_resistance", "contact", "sphere_radius", "sphere_angle",
                                                    "sphere_track"});
   const PointId c = point(need(f, "centre", "the wheel centre, a point of the wheel body"), "'centre' of " + what);
   std::optional<PointId> r;
   std::optional<VectorId> axle, rim;
+  std::optional<twin::models::RotorSpin> rotor;
   if (planar) {
     r = point(need(f, "rim", "a point of the wheel body off its centre (gives the spin)"), "'rim' of " + what);
   } else {
-    axle = vector(need(f, "axle", "the wheel body's unit vector along its axle, pointing left"), "'axle' of " + what);
-    rim = vector(need(f, "rim", "a unit vector of the wheel body perpendicular to the axle (gives the spin)"),
-                 "'rim' of " + what);
+    axle = vector(need(f, "axle", "the wheel's unit vector along its axle, pointing left"), "'axle' of " + what);
+    if (f.has("rotor") == f.has("rim"))
+      fail(e.value, what + ": give its spin by 'rotor' (a body of type rotor) or by 'rim' (a unit vector of the wheel body perpendicular to the axle), one of them");
+    if (f.has("rotor")) {
+      const YAML::Node rn = f.get("rotor");
+      const std::string name = scalar(rn, "'rotor' of " + what, "a body of type rotor");
+      const auto it = rotors_.find(name);
+      if (it == rotors_.end()) unknown(rn, "'rotor' of " + what, name, Kind::rotor, "a body of type rotor under 'bodies'");
+      rotor = it->second;
+    } else {
+      rim = vector(f.get("rim"), "'rim' of " + what);
+    }
   }
   twin::models::WheelSpec sp;
   sp.radius = number_min(need(f, "radius", "m, unloaded"), "'radius' of " + what, 0.0, true);
@@ -1527,7 +1585,12 @@ void Compiler::wheel(const Entry& e, const std::string& what) {
     sp.tire = it->second;
   }
   if (!planar) {
-    guard(e.line, [&] { twin::models::add_spatial_wheel(*b_, e.name, c, *axle, *rim, sp); });
+    guard(e.line, [&] {
+      if (rotor)
+        twin::models::add_spatial_wheel(*b_, e.name, c, *axle, *rotor, sp);
+      else
+        twin::models::add_spatial_wheel(*b_, e.name, c, *axle, *rim, sp);
+    });
     return;
   }
   // The ring must not start buried in the road: a wheel whose centre is below the surface

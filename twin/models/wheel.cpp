@@ -124,7 +124,9 @@ using V3 = Eigen::Vector3d;
 
 class SpatialWheel final : public mbs::Force {
  public:
-  SpatialWheel(WheelSpec s) : s_(std::move(s)) {
+  // rotor: dofs C, a, k, theta (a rotor's spin on the carrier's reference vector k);
+  // else C, a, e (a wheel body's rim vector).
+  SpatialWheel(WheelSpec s, bool rotor) : s_(std::move(s)), rotor_(rotor) {
     if (s_.contact == Contact::four_spheres) mesh_ = dynamic_cast<const road::MeshSurface*>(s_.road.get());
   }
 
@@ -149,13 +151,16 @@ class SpatialWheel final : public mbs::Force {
   void contact(const mbs::EvalContext& x, const double* st, double* end, double* Q, double* K, double* C) const {
     const int* d = dofs_.data();
     auto vec = [&](const double* v, int k) { return V3(v[d[k]], v[d[k + 1]], v[d[k + 2]]); };
+    // e: the rim vector, or the carrier's reference vector k of a rotor.
     const V3 c = vec(x.q, 0), a = vec(x.q, 3), e = vec(x.q, 6);
     const V3 vc = vec(x.qd, 0), de = vec(x.qd, 6);
+    const int nd = rotor_ ? 10 : 9;
     const auto road = s_.road->query(c.x(), c.y());
     if (!road) no_road(label_, c.x(), c.y());
-    const auto add = [](double* M9, const double* w, int n9, double k) {
-      for (int i = 0; i < n9; ++i)
-        for (int j = 0; j < n9; ++j) M9[i * 9 + j] += k * w[i] * w[j];
+    // M[nd x nd] += k w w^T over the first n entries of w.
+    const auto add = [nd](double* M, const double* w, int n, double k) {
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) M[i * nd + j] += k * w[i] * w[j];
     };
     // The normal contact: load fn, frame (n, xc, yc, zw), contact point P = C + pc, the
     // normal force fnv and its moment about C.
@@ -214,7 +219,9 @@ class SpatialWheel final : public mbs::Force {
       if (K) add(K, nn, 3, s_.stiffness);
       if (C) add(C, nn, 3, s_.damping);
     }
-    const double omega = e.cross(de).dot(a);
+    // Spin about the axle: the rim's rate, or the rotor's relative rate plus the
+    // carrier's about the axle, (a x k) . k' (twin/mbs/rotor.hpp).
+    const double omega = rotor_ ? x.qd[d[9]] + a.cross(e).dot(de) : e.cross(de).dot(a);
     tire::TireInput in;
     in.fz = fn;
     in.vx = xc.dot(vc);
@@ -242,12 +249,16 @@ class SpatialWheel final : public mbs::Force {
       throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
                                " s (Fn " + num(fn) + " N, Fx " + num(o.fx) + " N, Fy " + num(o.fy) + " N)");
     if (!Q) return;
+    // The moment about the axle turns the rim (Q_e = (M . a) a x e), or the rotor and,
+    // through the rate it adds to omega, the carrier's reference vector (Q_theta = M . a,
+    // Q_k = (M . a) a x k).
     const V3 qa = M.cross(a), qe = M.dot(a) * a.cross(e);
     for (int k = 0; k < 3; ++k) {
       Q[k] += F[k];
       Q[3 + k] += qa[k];
       Q[6 + k] += qe[k];
     }
+    if (rotor_) Q[9] += M.dot(a);
     // Tangents (symmetric): radial springs and dampers along their normals at C (above);
     // the lateral slip damping along y at C; the longitudinal slip damping along w = (x on
     // C, -dist a x e on the rim vector), the direction its force and its slip velocity
@@ -261,8 +272,8 @@ class SpatialWheel final : public mbs::Force {
       const double kx = -o.d_dvx.fx;
       if (kx > 0.0) {
         const V3 ae = a.cross(e);
-        const double w[9] = {xc.x(), xc.y(), xc.z(), 0, 0, 0, -dist * ae.x(), -dist * ae.y(), -dist * ae.z()};
-        add(C, w, 9, kx);
+        const double w[10] = {xc.x(), xc.y(), xc.z(), 0, 0, 0, -dist * ae.x(), -dist * ae.y(), -dist * ae.z(), -dist};
+        add(C, w, nd, kx);
       }
     }
   }
@@ -271,6 +282,7 @@ class SpatialWheel final : public mbs::Force {
   double sphere_radius() const { return s_.sphere_radius > 0.0 ? s_.sphere_radius : 0.5 * s_.radius; }
   double sphere_track() const { return s_.sphere_track > 0.0 ? s_.sphere_track : 0.3 * s_.radius; }
   WheelSpec s_;
+  bool rotor_ = false;
   const road::MeshSurface* mesh_ = nullptr;  // four-sphere contact: the road's mesh
 };
 
@@ -361,18 +373,14 @@ void add_planar_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::Point
   b.add_force(std::move(w));
 }
 
-void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
-                       mbs::VectorId rim, const WheelSpec& s) {
-  const std::string what = "wheel '" + label + "'";
+namespace {
+// Checks a spatial wheel's spec and its centre and axle; dofs C, a.
+std::vector<int> spatial_wheel_dofs(mbs::ModelBuilder& b, const std::string& what, mbs::PointId centre,
+                                    mbs::VectorId axle, const WheelSpec& s) {
   if (b.dim() != 3) throw ModelError(what + ": a spatial wheel needs a spatial model (dimension: 3)");
   check_spec(what, s);
-  const mbs::PointInfo& pc = b.point(centre);
-  const mbs::VectorInfo& va = b.vector(axle);
-  const mbs::VectorInfo& ve = b.vector(rim);
-  if (pc.fixed || va.fixed || ve.fixed)
-    throw ModelError(what + ": the centre, axle and rim vector must be moving entities of the wheel body");
-  if (std::abs(va.direction.dot(ve.direction)) > 1e-6)
-    throw ModelError(what + ": the rim vector must be perpendicular to the axle");
+  if (b.point(centre).fixed || b.vector(axle).fixed)
+    throw ModelError(what + ": the centre and the axle must be moving entities of the wheel (or its carrier)");
   if (s.contact == Contact::point) throw ModelError(what + ": contact 'point' is for planar wheels (spatial: ring or four_spheres)");
   if (s.contact == Contact::four_spheres) {
     if (!dynamic_cast<const road::MeshSurface*>(s.road.get()))
@@ -387,8 +395,35 @@ void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::Poin
   std::vector<int> dofs;
   for (int k = 0; k < 3; ++k) dofs.push_back(b.point_coord(centre, k).index);
   for (int k = 0; k < 3; ++k) dofs.push_back(b.vector_coord(axle, k).index);
+  return dofs;
+}
+}  // namespace
+
+void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
+                       mbs::VectorId rim, const WheelSpec& s) {
+  const std::string what = "wheel '" + label + "'";
+  std::vector<int> dofs = spatial_wheel_dofs(b, what, centre, axle, s);
+  const mbs::VectorInfo& ve = b.vector(rim);
+  if (ve.fixed) throw ModelError(what + ": the rim vector must be a moving unit vector of the wheel body");
+  if (std::abs(b.vector(axle).direction.dot(ve.direction)) > 1e-6)
+    throw ModelError(what + ": the rim vector must be perpendicular to the axle");
   for (int k = 0; k < 3; ++k) dofs.push_back(b.vector_coord(rim, k).index);
-  auto w = std::make_unique<SpatialWheel>(s);
+  auto w = std::make_unique<SpatialWheel>(s, false);
+  w->set_dofs(std::move(dofs));
+  w->set_label(label);
+  b.add_force(std::move(w));
+}
+
+void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
+                       const RotorSpin& rotor, const WheelSpec& s) {
+  const std::string what = "wheel '" + label + "'";
+  std::vector<int> dofs = spatial_wheel_dofs(b, what, centre, axle, s);
+  const mbs::VectorInfo& vk = b.vector(rotor.reference);
+  if (vk.fixed || std::abs(b.vector(axle).direction.dot(vk.direction)) > 1e-9)
+    throw ModelError(what + ": the rotor's reference vector must be a moving unit vector perpendicular to the axle");
+  for (int k = 0; k < 3; ++k) dofs.push_back(b.vector_coord(rotor.reference, k).index);
+  dofs.push_back(rotor.spin.index);
+  auto w = std::make_unique<SpatialWheel>(s, true);
   w->set_dofs(std::move(dofs));
   w->set_label(label);
   b.add_force(std::move(w));

@@ -29,7 +29,8 @@
 // Spatial wheel (models of `dimension: 3`, world x forward, y left, z up). The wheel is a
 // spatial body with its centre C and two of its unit vectors: the axle a (pointing to the
 // left of the direction of travel) and a rim direction e perpendicular to it. Spin about
-// the axle: omega = (e x de/dt) . a (positive rolling forward). Contact: the road's
+// the axle: omega = (e x de/dt) . a (positive rolling forward). Or the wheel is a rotor on
+// its knuckle (RotorSpin below), with no rim vector turning at the wheel's rate. Contact: the road's
 // tangent plane under C (a single contact point following the road); the contact frame
 // x = a x n / |a x n| (forward), y = n x x, and the wheel-plane radial z_w = x x a; the
 // contact point P = C - d z_w where the plane is met, penetration R - d. Normal force as
@@ -93,6 +94,17 @@ struct WheelSpec {
 // four_spheres (the road must then be a MeshSurface).
 void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
                        mbs::VectorId rim, const WheelSpec& spec);
+
+// The wheel as a rotor on its carrier (ModelBuilder::add_rotor): the carrier's reference
+// unit vector k (perpendicular to the axle) and the rotor's spin coordinate. Spin about
+// the axle omega = theta' + (a x k) . k'; the moment about the axle acts on theta and,
+// through the carrier's share of omega, on k.
+struct RotorSpin {
+  mbs::VectorId reference;
+  mbs::CoordId spin;
+};
+void add_spatial_wheel(mbs::ModelBuilder& b, const std::string& label, mbs::PointId centre, mbs::VectorId axle,
+                       const RotorSpin& rotor, const WheelSpec& spec);
 
 // Adds the wheel at `centre` with the wheel-fixed point `rim` (both points of the wheel
 // body; |rim - centre| fixed by it). Throws ModelError on a bad spec or a planar model
