@@ -370,6 +370,8 @@ Model spatial_zoo() {
                                   VecExpr::fixed({0, 0, 1}));
   const CoordId d3 = b.add_distance("d3", P0, Q0, NAN);
   const CoordId d3a = b.add_distance("d3a", P0, Q1, NAN, VecExpr::vector(u1));
+  // A tie rod from P2 to the point sliding from Q1 along u2 by r3.
+  b.add_sliding_link("slide link", VecExpr::point(P2), VecExpr::point(Q1), VecExpr::vector(u2), "r3", 0.1);
   const int in0 = b.add_input("u0");
   b.add_input("u1in");
   const int in2 = b.add_input("u2in");
@@ -419,6 +421,7 @@ TEST(EngineConstraints, SpatialZooCoversEverySpatialType) {
   EXPECT_EQ(count_of<CrossConstraint>(m, 1), 0);
   EXPECT_EQ(count_of<AngleConstraint>(m), 2);
   EXPECT_EQ(count_of<DistanceConstraint>(m), 2);
+  EXPECT_EQ(count_of<SlidingLinkConstraint>(m), 1);
   EXPECT_EQ(count_of<DriverConstraint>(m), 5);
   // Same (|e|^2) and non-same (e_a . e_b) rigid-body dot products.
   EXPECT_NE(find_constraint(m, "body 'body1' rigid (point P1 . point P1)"), nullptr);

@@ -90,10 +90,11 @@ TEST(BywireCarModel, Has14DegreesOfFreedomAndSettlesWithTireLoadsEqualToTheWeigh
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(J);
   qr.setThreshold(1e-10);
   EXPECT_EQ(m->nq - qr.rank(), 14) << m->nq << " coordinates, " << m->nc << " constraint rows";
-  // 76 coordinates (the wheels are rotors: no rim vectors), 64 rows, none redundant:
-  // 14 degrees of freedom less the two driven rack ends.
-  EXPECT_EQ(m->nq, 76);
-  EXPECT_EQ(m->nc, 64);
+  // 70 coordinates (the wheels are rotors: no rim vectors; the tie rods slide on the
+  // rack: no rack-end points), 58 rows, none redundant: 14 degrees of freedom less the
+  // two driven rack travels.
+  EXPECT_EQ(m->nq, 70);
+  EXPECT_EQ(m->nc, 58);
   const StaticLoads s = settle();
   const double weight = kMass * kG;
   RecordProperty("front_N", std::to_string(s.front));

@@ -1,6 +1,7 @@
 // The model file (docs/model-format.md): the shipped examples load with the expected
 // sizes and geometry, every construct compiles, and every kind of error names the file,
 // the line and the offending name.
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -404,6 +405,30 @@ TEST(ModelFile, SpatialJoints) {
   }
 }
 
+// A rotor on the base (spin coordinate, no equation, one inertial element) and a link whose
+// second end slides along a unit vector by a coordinate of its own (one equation).
+std::string with_rotor(const std::string& rotor) {
+  std::string t = kSpatial;  // (after its carrier: bodies compile in file order)
+  t.insert(t.find("coordinates:\n"), "  wheel: " + rotor + "\n");
+  return t;
+}
+const std::string kRotor = "{type: rotor, carrier: base, axis: u, spin: th, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.2, 0.3]}";
+
+TEST(ModelFile, RotorsAndSlidingLinks) {
+  const Model base = parse_model(kSpatial, "s.yaml");
+  const Model r = parse_model(with_rotor(kRotor), "s.yaml");
+  EXPECT_EQ(r.nq, base.nq + 1);
+  EXPECT_EQ(r.nc, base.nc);
+  ASSERT_GE(r.coordinate_index("th"), 0);
+  EXPECT_EQ(r.forces.size(), base.forces.size() + 1);
+  EXPECT_TRUE(r.forces.back()->inertial());
+  const Model l = parse_model(std::string(kSpatial) + "joints:\n  j: {type: link, points: [C, A], slide: {along: u, coordinate: r, initial: 0.1}}\n", "s.yaml");
+  EXPECT_EQ(l.nq, base.nq + 1);
+  EXPECT_EQ(l.nc, base.nc + 1);
+  ASSERT_GE(l.coordinate_index("r"), 0);
+  EXPECT_DOUBLE_EQ(l.q0[l.coordinate_index("r")], 0.1);
+}
+
 // ---- errors: file, line, and the offending name ----------------------------------------------
 
 // Parses `text` as bad.yaml and expects a ModelError starting "bad.yaml:LINE: " and
@@ -556,4 +581,27 @@ TEST(ModelFileErrors, LoadModelNamesTheFile) {
 }
 
 }  // namespace
+TEST(ModelFileErrors, RotorsAndSlidingLinks) {
+  const auto line_of = [](const std::string& t, const std::string& what) {
+    return 1 + static_cast<int>(std::count(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(t.find(what)), '\n'));
+  };
+  const auto bad_rotor = [&](const std::string& rotor, std::initializer_list<std::string> parts) {
+    const std::string t = with_rotor(rotor);
+    expect_error(t, line_of(t, "  wheel:"), parts);
+  };
+  bad_rotor("{type: rotor, carrier: arm, axis: u, spin: th, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.2, 0.3]}",
+            {"body 'wheel'", "'axis' must be one of the carrier's unit vectors"});
+  bad_rotor("{type: rotor, carrier: base, axis: u, spin: th, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.25, 0.3]}",
+            {"rotor 'wheel'", "symmetric about its axis"});
+  bad_rotor("{type: rotor, carrier: base, axis: u, spin: A, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.2, 0.3]}",
+            {"'spin' 'A' is already a point"});
+  bad_rotor("{type: rotor, carrier: nobody, axis: u, spin: th, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.2, 0.3]}",
+            {"'carrier' of body 'wheel'", "nobody"});
+  const std::string j = std::string(kSpatial) + "joints:\n  j: {type: link, points: [C, A], slide: {along: u, coordinate: phi}}\n";
+  expect_error(j, line_of(j, "  j:"), {"'phi' is already a coordinate"});
+  const std::string w = with_rotor(kRotor) +
+                        "forces:\n  tw: {type: wheel, centre: A, axle: u, rim: w, rotor: wheel, radius: 0.3, stiffness: 1e5}\n";
+  expect_error(w, line_of(w, "  tw:"), {"force 'tw'", "'rotor'", "'rim'", "one of them"});
+}
+
 }  // namespace twin::models

@@ -116,15 +116,15 @@ class Ali3p final : public FormulationBase {
     if (options_.alpha > 0.0 || options_.penalty_ratio >= kProjectionRatio) {
       // The step's factorization weighs the constraints as the projections do: it serves
       // them, refined against their matrix at the converged positions (project()).
-      // (A second sweep costs about what a factorization does on a small model: after
-      // one, the next 8 steps factorize; after a failure, the next 64.)
+      // (On a small, dense model a second sweep costs about what a factorization does:
+      // after one, the next 8 steps factorize. After a failure, the next 64 do.)
       const bool reuse = reuse_holdoff_ == 0;
       if (reuse_holdoff_ > 0) --reuse_holdoff_;
       second_sweeps_ = false;
       if (!project(d, dt, alpha, alpha, reuse))
         reuse_holdoff_ = 64;
       else if (second_sweeps_)
-        reuse_holdoff_ = 8;
+        reuse_holdoff_ = sys_.dense() ? 8 : 0;
     } else {
       if (dt != alpha_proj_dt_) {
         fill_alpha(4.0 * kProjectionRatio / (dt * dt), alpha_proj_);

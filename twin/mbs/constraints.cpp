@@ -249,6 +249,27 @@ void DistanceConstraint::jdot_qd(const EvalContext& x, double* out) const {
   }
 }
 
+// ---- sliding link ----------------------------------------------------------------------
+void SlidingLinkConstraint::evaluate(const EvalContext& x, double* phi, double* jac) const {
+  const Vec3 u = u_.value(x.q);
+  const double r = x.q[r_coord_];
+  const Vec3 d = e_.value(x.q) - r * u;
+  phi[0] = d.squaredNorm() - l2_;
+  if (!jac) return;
+  e_.add_gradient(2.0 * d, jac);
+  u_.add_gradient(-2.0 * r * d, jac);
+  jac[r_col_] += -2.0 * d.dot(u);
+}
+
+// Phi'' = 2 d'.d' + 2 d.d'', d'' = e'' - r'' u - 2 r' u' - r u'': all but the qdd terms.
+void SlidingLinkConstraint::jdot_qd(const EvalContext& x, double* out) const {
+  const Vec3 u = u_.value(x.q), ud = u_.rate(x.qd);
+  const double r = x.q[r_coord_], rd = x.qd[r_coord_];
+  const Vec3 d = e_.value(x.q) - r * u;
+  const Vec3 dd = e_.rate(x.qd) - rd * u - r * ud;
+  out[0] = 2.0 * dd.squaredNorm() - 4.0 * rd * d.dot(ud);
+}
+
 // ---- driver ----------------------------------------------------------------------------
 void DriverConstraint::evaluate(const EvalContext& x, double* phi, double* jac) const {
   const TimeValue f = f_(x.t, x.input_value, x.input_rate, x.input_accel);

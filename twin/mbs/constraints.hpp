@@ -98,6 +98,24 @@ class DistanceConstraint final : public Constraint {
   int s_col_, s_coord_;
 };
 
+// A massless link from a location to a point that slides along a unit vector u from a
+// location b by the coordinate r: |e - r u|^2 - L^2 = 0, e = a - b (a steering rack's
+// tie rod, the rack travel r driven: three coordinates and three equations fewer than a
+// rack-end point held on the rack's axis).
+class SlidingLinkConstraint final : public Constraint {
+ public:
+  SlidingLinkConstraint(LocalExpr e, LocalExpr u, int r_col, int r_coord, double length)
+      : e_(std::move(e)), u_(std::move(u)), r_col_(r_col), r_coord_(r_coord), l2_(length * length) {}
+  int rows() const override { return 1; }
+  void evaluate(const EvalContext& x, double* phi, double* jac) const override;
+  void jdot_qd(const EvalContext& x, double* out) const override;
+
+ private:
+  LocalExpr e_, u_;
+  int r_col_, r_coord_;
+  double l2_;
+};
+
 // q_c - f(t) = 0: kinematic guidance of a coordinate by time or by an input.
 class DriverConstraint final : public Constraint {
  public:

@@ -653,6 +653,28 @@ void ModelBuilder::add_link(const std::string& label, const VecExpr& a, const Ve
   add_constraint(std::move(k), label);
 }
 
+CoordId ModelBuilder::add_sliding_link(const std::string& label, const VecExpr& a, const VecExpr& b,
+                                       const VecExpr& along, const std::string& slide, double initial,
+                                       double length, const std::string& where) {
+  const std::string what = at(where.empty() ? context_ : where) + "link '" + label + "': ";
+  const Vec3 u0 = value_at_initial(along);
+  if (std::abs(u0.norm() - 1.0) > 1e-9) throw ModelError(what + "the slide direction must have unit length");
+  if (!std::isfinite(initial)) throw ModelError(what + "the initial slide must be finite");
+  const Vec3 d0 = value_at_initial(a) - value_at_initial(b) - initial * u0;
+  if (std::isnan(length)) length = d0.norm();
+  if (!(length > 1e-9) || !std::isfinite(length)) throw ModelError(what + "the length must be positive, got " + std::to_string(length));
+  check_name(slide, where);
+  const int r = add_coordinate(slide, CoordinateKind::distance, initial);
+  coord_where_.back() = where;
+  ColumnMap cols;
+  LocalExpr e = compile(VecExpr::diff(a, b), cols), u = compile(along, cols);
+  const int r_col = cols.column(r);
+  auto k = std::make_unique<SlidingLinkConstraint>(e, u, r_col, r, length);
+  k->set_dofs(cols.dofs());
+  add_constraint(std::move(k), label);
+  return CoordId{r};
+}
+
 void ModelBuilder::add_parallel(const std::string& label, const VecExpr& a, const VecExpr& b) {
   add_cross(label, a, b);
 }

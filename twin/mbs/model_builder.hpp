@@ -118,6 +118,14 @@ class ModelBuilder {
   // pivot without giving the arm coordinates of its own (the arm's mass goes to the bodies
   // it joins).
   void add_link(const std::string& label, const VecExpr& a, const VecExpr& b, double length);
+  // A link from `a` to the point b + r along (a unit-length expression: a body's unit
+  // vector), r a new distance coordinate named `slide` (initial value `initial`): a
+  // steering rack's tie rod, r the rack travel (drive it with add_driver). The link's
+  // length is |a - (b + r along)| at the initial positions unless `length` is given.
+  CoordId add_sliding_link(const std::string& label, const VecExpr& a, const VecExpr& b, const VecExpr& along,
+                           const std::string& slide, double initial,
+                           double length = std::numeric_limits<double>::quiet_NaN(),
+                           const std::string& where = {});
   void add_parallel(const std::string& label, const VecExpr& a, const VecExpr& b);
   void add_perpendicular(const std::string& label, const VecExpr& a, const VecExpr& b);
   // Spatial revolute between bodies with points a, b (coincident) and axes u, v (equal).

@@ -60,6 +60,7 @@ class System {
   void solve(const double* b, double* x) { solver_->solve(b, x); }
   void solve_unit(int k, double* x) { solver_->solve_unit(k, x, m_.nq); }
   std::string solver_name() const { return solver_->name(); }
+  bool dense() const { return dense_; }
 
   // Results of the stages (sizes nc / nq).
   Eigen::VectorXd phi, phi_t, phi_tt, jdot;

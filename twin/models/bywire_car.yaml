@@ -7,7 +7,8 @@
 #   - front: double wishbone per side. The knuckle (upright) is a body; each wishbone is
 #     two massless links from its ball joint to its two inboard pivots on the chassis (an
 #     A-arm's kinematics, its mass counted in the knuckle); the tie rod is a link from the
-#     knuckle's steering arm to the rack end;
+#     knuckle's steering arm to the rack end, which slides along the chassis's y axis by
+#     the rack travel (a link with a slide: no rack-end point of its own);
 #   - rear: MacPherson per side. The knuckle carries the strut tube: the strut's top mount
 #     on the chassis slides on the strut axis; a lower A-arm (two links) and a toe link;
 #   - each wheel is a rotor on its knuckle's axle vector (bodies: type rotor): its spin
@@ -15,8 +16,8 @@
 #     wheel's mass and transverse inertia move with the knuckle, its spin inertia couples
 #     to the knuckle's rotation (gyroscopic moments, twin/mbs/rotor.hpp); the brakes and
 #     the engine act on theta_xx;
-#   - steering kinematically guided by the measured steer angle: the rack end of each
-#     tie rod is driven along the chassis's y axis by rack = -steering_arm * steer, so
+#   - steering kinematically guided by the measured steer angle: the rack travel of each
+#     tie rod is driven by rack = -steering_arm * steer, so
 #     the road-wheel angles follow from the linkage (parallel steering, a little bump
 #     steer);
 #   - engine torque from throttle through an automatic gearbox and an open rear
@@ -59,8 +60,6 @@ points:
   L_fr: [1.035, -0.60, 0.14]
   L_rl: [-1.265, 0.60, 0.14]
   L_rr: [-1.265, -0.60, 0.14]
-  R_fl: [0.905, 0.26, 0.20]         # rack ends (inner tie-rod joints)
-  R_fr: [0.905, -0.26, 0.20]
 
 vectors:
   ux: [1, 0, 0]                     # chassis: forward, left, up
@@ -102,16 +101,16 @@ joints:
   lower_fl_rear: {type: link, points: [L_fl, {body: chassis, at: [0.865, 0.25, 0.15]}]}
   upper_fl_front: {type: link, points: [{body: knuckle_fl, at: [1.02, 0.57, 0.45]}, {body: chassis, at: [1.15, 0.34, 0.42]}]}
   upper_fl_rear: {type: link, points: [{body: knuckle_fl, at: [1.02, 0.57, 0.45]}, {body: chassis, at: [0.89, 0.34, 0.42]}]}
-  tie_rod_fl: {type: link, points: [{body: knuckle_fl, at: [0.905, 0.58, 0.20]}, R_fl]}
-  rack_fl_z: {type: point_on_plane, point: R_fl, on: {body: chassis, at: [0.905, 0.26, 0.20]}, normal: uz}
-  rack_fl_x: {type: point_on_plane, point: R_fl, on: {body: chassis, at: [0.905, 0.26, 0.20]}, normal: ux}
+  # The tie rod's inner end is the rack end, sliding along the chassis's y axis by the
+  # rack travel rack_fl, rack_fr (m, left +, from the centred position; driven below).
+  tie_rod_fl: {type: link, points: [{body: knuckle_fl, at: [0.905, 0.58, 0.20]}, {body: chassis, at: [0.905, 0.26, 0.20]}],
+              slide: {along: uy, coordinate: rack_fl}}
   lower_fr_front: {type: link, points: [L_fr, {body: chassis, at: [1.205, -0.25, 0.15]}]}
   lower_fr_rear: {type: link, points: [L_fr, {body: chassis, at: [0.865, -0.25, 0.15]}]}
   upper_fr_front: {type: link, points: [{body: knuckle_fr, at: [1.02, -0.57, 0.45]}, {body: chassis, at: [1.15, -0.34, 0.42]}]}
   upper_fr_rear: {type: link, points: [{body: knuckle_fr, at: [1.02, -0.57, 0.45]}, {body: chassis, at: [0.89, -0.34, 0.42]}]}
-  tie_rod_fr: {type: link, points: [{body: knuckle_fr, at: [0.905, -0.58, 0.20]}, R_fr]}
-  rack_fr_z: {type: point_on_plane, point: R_fr, on: {body: chassis, at: [0.905, -0.26, 0.20]}, normal: uz}
-  rack_fr_x: {type: point_on_plane, point: R_fr, on: {body: chassis, at: [0.905, -0.26, 0.20]}, normal: ux}
+  tie_rod_fr: {type: link, points: [{body: knuckle_fr, at: [0.905, -0.58, 0.20]}, {body: chassis, at: [0.905, -0.26, 0.20]}],
+              slide: {along: uy, coordinate: rack_fr}}
   # Rear MacPherson struts: the top mount (chassis, z = 0.75) on the strut axis of the
   # knuckle (through its point 0.35 m high, 4 cm outboard of the mount); lower A-arm as
   # in front; toe link 0.13 m behind the axle, parallel to the A-arm and as long (its arc
@@ -128,9 +127,6 @@ joints:
   toe_rr: {type: link, points: [{body: knuckle_rr, at: [-1.395, -0.60, 0.14]}, {body: chassis, at: [-1.395, -0.25, 0.15]}]}
 
 coordinates:
-  # Rack travel (m, left +), measured from its centred position in the chassis.
-  rack_fl: {type: distance, points: [{body: chassis, at: [0.905, 0.26, 0.20]}, R_fl], axis: uy, initial: 0}
-  rack_fr: {type: distance, points: [{body: chassis, at: [0.905, -0.26, 0.20]}, R_fr], axis: uy, initial: 0}
   # Spring-damper lengths (m): lower seat on the knuckle to the top mount on the chassis.
   spring_len_fl: {type: distance, points: [{body: knuckle_fl, at: [1.035, 0.55, 0.18]}, {body: chassis, at: [1.035, 0.50, 0.60]}]}
   spring_len_fr: {type: distance, points: [{body: knuckle_fr, at: [1.035, -0.55, 0.18]}, {body: chassis, at: [1.035, -0.50, 0.60]}]}
@@ -196,6 +192,8 @@ outputs:
 solver:
   formulation: ali3p
   dt: 1e-3
-  # Newton stops when its update is below 1e-7 times the car's extent (2.3 m): after the
-  # 78 m of the J-turn inputs the car ends 1 um from where the 1e-11 run ends.
-  tolerance: 1e-7
+  # Newton stops when its update is below 1e-8 times the car's extent (2.3 m): after the
+  # 78 m of the J-turn inputs the car ends 2 um from where the 1e-11 full-Newton run ends
+  # (1.06 iterations per step). At 1e-7 the steering ramp's first updates fall just below
+  # the tolerance, each step keeps that bias, and the car ends 60 um off.
+  tolerance: 1e-8

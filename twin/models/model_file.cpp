@@ -1114,10 +1114,26 @@ void Compiler::joints(const YAML::Node& s) {
                                : direction(need(f, "normal", "the plane's normal"), "'normal' of " + what);
       guard(e.line, [&] { line_j ? b_->add_point_on_line(L, p, on, d) : b_->add_point_on_plane(L, p, on, d); });
     } else if (type == "link") {
-      const Fields f = fields(e.value, what, {"type", "points", "length"});
+      const Fields f = fields(e.value, what, {"type", "points", "length", "slide"});
       const std::string pw = "'points' of " + what;
       const auto pl = list(need(f, "points", "[A, B]: its two ends (point names or body-fixed points {body: B, at: [x, y, z]})"), pw, 2, 2);
       const VecExpr a = location(pl[0], pw + " (first)"), b = location(pl[1], pw + " (second)");
+      if (f.has("slide")) {
+        // The second end slides along a unit vector by a coordinate of its own.
+        const std::string sw = "'slide' of " + what;
+        const Fields sf = fields(f.get("slide"), sw, {"along", "coordinate", "initial"});
+        const VecExpr along = direction(need(sf, "along", "the unit vector the second end slides along"), "'along' of " + sw);
+        const YAML::Node cn = need(sf, "coordinate", "the name of the slide's coordinate (m, from the second end's position)");
+        const std::string cname = scalar(cn, "'coordinate' of " + sw, "a new coordinate name");
+        if (auto it = names_.find(cname); it != names_.end())
+          fail(cn, sw + ": '" + cname + "' is already " + kind_name(it->second.kind) + " at line " + std::to_string(it->second.line));
+        names_[cname] = {Kind::coordinate, line(cn)};
+        lists_[Kind::coordinate].push_back(cname);
+        const double r0 = sf.has("initial") ? number(sf.get("initial"), "'initial' of " + sw) : 0.0;
+        const double len = f.has("length") ? number(f.get("length"), "'length' of " + what) : std::numeric_limits<double>::quiet_NaN();
+        guard(e.line, [&] { b_->add_sliding_link(L, a, b, along, cname, r0, len, where_line(e.line)); });
+        continue;
+      }
       double len = (initial_value(b) - initial_value(a)).norm();
       if (f.has("length")) len = number(f.get("length"), "'length' of " + what);
       if (!(len > 1e-9)) fail(f.has("length") ? f.get("length") : e.value, what + ": a link needs a positive length (its ends coincide initially)");
