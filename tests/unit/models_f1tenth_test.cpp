@@ -73,10 +73,7 @@ TEST(F1tenthModel, SteadyCorneringYawRateGainMatchesTheSingleTrackModel) {
     const std::string steer = "{type: table, times: [0, 0.5, 1.0], values: [0, 0, " + std::to_string(delta) + "]}";
     std::vector<std::string> o = {"drivers.delta_fl=" + steer, "drivers.delta_fr=" + steer, "forces.drive.rate=" + W};
     for (const char* p : {"O", "FL", "RL", "RR"}) o.push_back(std::string("initial.velocities.") + p + "=[" + V + ", 0, 0]");
-    for (const char* w : {"fl", "fr", "rl", "rr"}) {
-      o.push_back(std::string("initial.velocities.e_") + w + "=[0, 0, -" + W + "]");
-      o.push_back(std::string("initial.velocities.f_") + w + "=[" + W + ", 0, 0]");
-    }
+    for (const char* w : {"fl", "fr", "rl", "rr"}) o.push_back(std::string("initial.velocities.theta_") + w + "=" + W);
     const auto m = car(o);
     const Data d = run(m, 4.0);
     const Eigen::Vector3d ux = vec(*m, d.q, "ux"), dux = vec(*m, d.qd, "ux"), uz = vec(*m, d.q, "uz");

@@ -40,16 +40,10 @@ vectors:
   ux: [1, 0, 0]                    # chassis: forward, left, up
   uy: [0, 1, 0]                    #   (uy is also the rear axle)
   uz: [0, 0, 1]
-  e_rl: [1, 0, 0]                  # rear wheels: two rim directions each
-  f_rl: [0, 0, 1]
-  e_rr: [1, 0, 0]
-  f_rr: [0, 0, 1]
-  a_fl: [0, 1, 0]                  # front wheels: axle (pointing left) and two rim directions
-  e_fl: [1, 0, 0]
-  f_fl: [0, 0, 1]
+  a_fl: [0, 1, 0]                  # front knuckles: axle (pointing left) and forward
+  k_fl: [1, 0, 0]
   a_fr: [0, 1, 0]
-  e_fr: [1, 0, 0]
-  f_fr: [0, 0, 1]
+  k_fr: [1, 0, 0]
 
 bodies:
   # Whole car: yaw inertia 0.0687 = chassis + 4 x 0.04 x (distance to the cog axis)^2 + 4 x
@@ -63,26 +57,24 @@ bodies:
     # it on average and 0.0242 m lower).
     cog: [-4*0.04*(0.208 - 0.112)/2/(3.3325 - 4*0.04), 0, (0.075*3.3325 - 4*0.04*0.0508)/(3.3325 - 4*0.04)]
     inertia: [0.02, 0.05, 0.0687 - 0.04*2*(0.208^2 + 0.12^2) - 0.04*2*(0.112^2 + 0.12^2) - 4*0.04*0.0508^2/4]
-  wheel_rl: {type: spatial_body, points: [RL], vectors: [uy, e_rl, f_rl], mass: 0.04, cog: [-0.112, 0.12, 0.0508],
+  # Front knuckles: massless, sharing the wheel centre and the up axis with the chassis (a
+  # kingpin through the wheel centre, no caster, no scrub, with no equation).
+  knuckle_fl: {type: spatial_body, points: [FL], vectors: [a_fl, k_fl, uz], mass: 0, cog: [0.208, 0.12, 0.0508], inertia: [0, 0, 0]}
+  knuckle_fr: {type: spatial_body, points: [FR], vectors: [a_fr, k_fr, uz], mass: 0, cog: [0.208, -0.12, 0.0508], inertia: [0, 0, 0]}
+  # The wheels are rotors (no rim vectors): the rear ones on the chassis's axle uy, the
+  # front ones on their knuckles.
+  wheel_rl: {type: rotor, carrier: chassis, axis: uy, spin: theta_rl, mass: 0.04, cog: [-0.112, 0.12, 0.0508],
              inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
-  wheel_rr: {type: spatial_body, points: [RR], vectors: [uy, e_rr, f_rr], mass: 0.04, cog: [-0.112, -0.12, 0.0508],
+  wheel_rr: {type: rotor, carrier: chassis, axis: uy, spin: theta_rr, mass: 0.04, cog: [-0.112, -0.12, 0.0508],
              inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
-  wheel_fl: {type: spatial_body, points: [FL], vectors: [a_fl, e_fl, f_fl], mass: 0.04, cog: [0.208, 0.12, 0.0508],
+  wheel_fl: {type: rotor, carrier: knuckle_fl, axis: a_fl, spin: theta_fl, mass: 0.04, cog: [0.208, 0.12, 0.0508],
              inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
-  wheel_fr: {type: spatial_body, points: [FR], vectors: [a_fr, e_fr, f_fr], mass: 0.04, cog: [0.208, -0.12, 0.0508],
+  wheel_fr: {type: rotor, carrier: knuckle_fr, axis: a_fr, spin: theta_fr, mass: 0.04, cog: [0.208, -0.12, 0.0508],
              inertia: [0.04*0.0508^2/4, 0.04*0.0508^2/2, 0.04*0.0508^2/4]}
-
-joints:
-  # The front wheels turn about the chassis's up axis through their centres (kingpin
-  # through the wheel centre, no caster, no scrub): axle perpendicular to it.
-  kingpin_fl: {type: perpendicular, directions: [a_fl, uz]}
-  kingpin_fr: {type: perpendicular, directions: [a_fr, uz]}
 
 coordinates:
   delta_fl: {type: angle, from: uy, to: a_fl, axis: uz, initial: 0}   # steer angles, rad (left +)
   delta_fr: {type: angle, from: uy, to: a_fr, axis: uz, initial: 0}
-  theta_rl: {type: angle, from: ux, to: e_rl, axis: uy, initial: 0}   # rear wheel spin angles
-  theta_rr: {type: angle, from: ux, to: e_rr, axis: uy, initial: 0}
 
 drivers:
   delta_fl: {type: input, input: steer}
@@ -98,10 +90,10 @@ tires:
 forces:
   drive: {type: speed_control, coordinates: [theta_rl, theta_rr], rate: {type: input, input: speed, scale: 1/0.0508},
           gain: 0.05}
-  tire_fl: {type: wheel, centre: FL, axle: a_fl, rim: e_fl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
-  tire_fr: {type: wheel, centre: FR, axle: a_fr, rim: e_fr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
-  tire_rl: {type: wheel, centre: RL, axle: uy, rim: e_rl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
-  tire_rr: {type: wheel, centre: RR, axle: uy, rim: e_rr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_fl: {type: wheel, centre: FL, axle: a_fl, rotor: wheel_fl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_fr: {type: wheel, centre: FR, axle: a_fr, rotor: wheel_fr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_rl: {type: wheel, centre: RL, axle: uy, rotor: wheel_rl, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
+  tire_rr: {type: wheel, centre: RR, axle: uy, rotor: wheel_rr, radius: 0.0508, stiffness: 10000, damping: 20, tire: tire}
 
 outputs:
   cog: O
@@ -117,16 +109,14 @@ initial:
     FL: [2, 0, 0]
     RL: [2, 0, 0]
     RR: [2, 0, 0]
-    e_rl: [0, 0, -2/0.0508]
-    f_rl: [2/0.0508, 0, 0]
-    e_rr: [0, 0, -2/0.0508]
-    f_rr: [2/0.0508, 0, 0]
-    e_fl: [0, 0, -2/0.0508]
-    f_fl: [2/0.0508, 0, 0]
-    e_fr: [0, 0, -2/0.0508]
-    f_fr: [2/0.0508, 0, 0]
+    theta_rl: 2/0.0508
+    theta_rr: 2/0.0508
+    theta_fl: 2/0.0508
+    theta_fr: 2/0.0508
 
 solver:
   formulation: ali3p
   dt: 1e-3
-  full_newton: true                # the tire tangents are approximate: 7 iterations per step, modified Newton 9 and retries
+  # Modified Newton (one factorization per step mostly: 1.9 iterations per step, 474 k
+  # instructions; full Newton 744 k). With rim vectors the wheels' spin at 40 rad/s turned
+  # the leading matrix within a step and it needed full Newton, 7 iterations.
