@@ -103,6 +103,8 @@ class Force : public Element {
  public:
   virtual void evaluate(const EvalContext& x, double* Q, double* K, double* C) const = 0;
   virtual bool inertial() const { return false; }
+  // False when evaluate() never writes K or C (the assembly and products skip them).
+  virtual bool has_tangents() const { return true; }
   // -dQ/dqdd (cols() x cols(), row-major, symmetric, caller-zeroed), at x.q.
   virtual void inertia(const EvalContext& /*x*/, double* /*M*/) const {}
   // The element's share of the kinetic energy (inertial elements).

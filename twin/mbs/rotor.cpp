@@ -13,6 +13,7 @@ class RotorCoupling final : public Force {
  public:
   explicit RotorCoupling(double is) : is_(is) {}
   bool inertial() const override { return true; }
+  bool has_tangents() const override { return false; }
 
   void evaluate(const EvalContext& x, double* Q, double* /*K*/, double* /*C*/) const override {
     const Frame f = frame(x);

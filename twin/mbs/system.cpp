@@ -27,6 +27,7 @@ System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   int koff = 0, qoff = 0;
   for (const auto& f : m.forces) {
     if (f->inertial()) inertial_.push_back(static_cast<int>(force_offset_.size()));
+    if (f->has_tangents()) tangent_forces_.push_back(static_cast<int>(force_offset_.size()));
     force_offset_.push_back(koff);
     force_q_offset_.push_back(qoff);
     koff += f->cols() * f->cols();
@@ -280,8 +281,9 @@ void System::inertia_add(const double* v, double* out) const {
 
 void System::tangent_add(double cc, double ck, const double* v, double* out) const {
   mass_add(v, out);
-  // One pass over each force block: (Mi + cc C + ck K) v.
-  for (size_t i = 0; i < m_.forces.size(); ++i) {
+  // One pass over each force block: (cc C + ck K) v, then the inertial blocks.
+  for (int fi : tangent_forces_) {
+    const size_t i = static_cast<size_t>(fi);
     const std::vector<int>& dofs = m_.forces[i]->dofs();
     const int k = static_cast<int>(dofs.size());
     const double* C = C_.data() + force_offset_[i];
@@ -339,7 +341,8 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
   }
   if (cm != 0.0)
     for (int i : inertial_) scatter(force_blocks_[static_cast<size_t>(i)], Mi_.data() + force_offset_[static_cast<size_t>(i)], cm, values);
-  for (size_t i = 0; i < m_.forces.size(); ++i) {
+  for (int fi : tangent_forces_) {
+    const size_t i = static_cast<size_t>(fi);
     if (ck != 0.0) scatter(force_blocks_[i], K_.data() + force_offset_[i], ck, values);
     if (cc != 0.0) scatter(force_blocks_[i], C_.data() + force_offset_[i], cc, values);
   }

@@ -104,6 +104,7 @@ class System {
   std::vector<double> K_, C_, Qf_;
   std::vector<double> Mi_;     // inertial elements' -dQ/dqdd, at force_offset_
   std::vector<int> inertial_;  // indices of the inertial force elements
+  std::vector<int> tangent_forces_;  // indices of the force elements with K or C
   std::vector<Block> mass_blocks_, constraint_blocks_, force_blocks_;
   std::vector<int> diag_slot_;
   std::vector<double> mass_values_;  // M scattered into the pattern, once
