@@ -151,12 +151,14 @@ void F1tenth(benchmark::State& s) {
       Formulation::ali3p, 1e-3, 5.0);
 }
 
-BENCHMARK(CarStraight20)->Unit(benchmark::kMicrosecond);
-BENCHMARK(CarCornering10)->Unit(benchmark::kMicrosecond);
-BENCHMARK(CarMeshStraight20)->Unit(benchmark::kMicrosecond);
-BENCHMARK(CarMeshFourSpheres20)->Unit(benchmark::kMicrosecond);
-BENCHMARK(ScooterTrack)->Unit(benchmark::kMicrosecond);
-BENCHMARK(F1tenth)->Unit(benchmark::kMicrosecond);
+// (A warm-up of 0.3 s before each: without it the first benchmark of a series ran up to
+// 1.3x slower than the same work later in the series.)
+BENCHMARK(CarStraight20)->Unit(benchmark::kMicrosecond)->MinWarmUpTime(0.3);
+BENCHMARK(CarCornering10)->Unit(benchmark::kMicrosecond)->MinWarmUpTime(0.3);
+BENCHMARK(CarMeshStraight20)->Unit(benchmark::kMicrosecond)->MinWarmUpTime(0.3);
+BENCHMARK(CarMeshFourSpheres20)->Unit(benchmark::kMicrosecond)->MinWarmUpTime(0.3);
+BENCHMARK(ScooterTrack)->Unit(benchmark::kMicrosecond)->MinWarmUpTime(0.3);
+BENCHMARK(F1tenth)->Unit(benchmark::kMicrosecond)->MinWarmUpTime(0.3);
 BENCHMARK_CAPTURE(FiveBar, ali3p, Formulation::ali3p);
 BENCHMARK_CAPTURE(FiveBar, matrixr, Formulation::matrix_r);
 BENCHMARK_CAPTURE(FiveBar, penalty, Formulation::penalty);
