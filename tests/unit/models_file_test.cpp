@@ -594,11 +594,11 @@ TEST(ModelFileErrors, RotorsAndSlidingLinks) {
   bad_rotor("{type: rotor, carrier: base, axis: u, spin: th, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.25, 0.3]}",
             {"rotor 'wheel'", "symmetric about its axis"});
   bad_rotor("{type: rotor, carrier: base, axis: u, spin: A, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.2, 0.3]}",
-            {"'spin' 'A' is already a point"});
+            {"'spin' of body 'wheel': 'A' is already a point"});
   bad_rotor("{type: rotor, carrier: nobody, axis: u, spin: th, mass: 1, cog: [0.5, 0, 0], inertia: [0.2, 0.2, 0.3]}",
             {"'carrier' of body 'wheel'", "nobody"});
   const std::string j = std::string(kSpatial) + "joints:\n  j: {type: link, points: [C, A], slide: {along: u, coordinate: phi}}\n";
-  expect_error(j, line_of(j, "  j:"), {"'phi' is already a coordinate"});
+  expect_error(j, line_of(j, "  j:"), {"'coordinate' of 'slide' of joint 'j': 'phi' is already a coordinate"});
   const std::string w = with_rotor(kRotor) +
                         "forces:\n  tw: {type: wheel, centre: A, axle: u, rim: w, rotor: wheel, radius: 0.3, stiffness: 1e5}\n";
   expect_error(w, line_of(w, "  tw:"), {"force 'tw'", "'rotor'", "'rim'", "one of them"});

@@ -449,6 +449,16 @@ class Compiler {
     names_[e.name] = {k, e.line};
     lists_[k].push_back(e.name);
   }
+  // A coordinate that an entry declares by name (a rotor's spin, a link's slide): the
+  // name must be new.
+  std::string new_coordinate(const YAML::Node& n, const std::string& what) {
+    const std::string name = scalar(n, what, "a new coordinate name");
+    if (auto it = names_.find(name); it != names_.end())
+      fail(n, what + ": '" + name + "' is already " + kind_name(it->second.kind) + " at line " + std::to_string(it->second.line));
+    names_[name] = {Kind::coordinate, line(n)};
+    lists_[Kind::coordinate].push_back(name);
+    return name;
+  }
   void label(const Entry& e, const std::string& what) {
     if (auto [p, fresh] = labels_.try_emplace(e.name, e.line); !fresh)
       fail(e.key, "duplicate label '" + e.name + "' for " + what + " (joints and forces share one set of labels; first at line " +
@@ -981,11 +991,7 @@ void Compiler::rotor(const Entry& e, const std::string& what) {
       fail(e.value, what + ": the carrier '" + cn.Scalar() + "' has no unit vector perpendicular to the axis (the spin angle is measured from one; add it to its 'vectors')");
   }
   const YAML::Node sn = need(f, "spin", "the name of its spin coordinate (rad, about the axis, relative to the carrier)");
-  const std::string spin = scalar(sn, "'spin' of " + what, "a new coordinate name");
-  if (auto it = names_.find(spin); it != names_.end())
-    fail(sn, what + ": 'spin' '" + spin + "' is already " + kind_name(it->second.kind) + " at line " + std::to_string(it->second.line));
-  names_[spin] = {Kind::coordinate, line(sn)};
-  lists_[Kind::coordinate].push_back(spin);
+  const std::string spin = new_coordinate(sn, "'spin' of " + what);
   const double m = number_min(need(f, "mass", "kg"), "'mass' of " + what, 0.0, false);
   const Vec3 cog = vec(need(f, "cog", "its centre of mass [x, y, z] on its axis, m, world, in the initial configuration"), "'cog' of " + what);
   const Mat3 I = inertia_tensor(need(f, "inertia", "kg m^2 about the cog, world axes, symmetric about the axis"), "'inertia' of " + what);
@@ -1124,11 +1130,7 @@ void Compiler::joints(const YAML::Node& s) {
         const Fields sf = fields(f.get("slide"), sw, {"along", "coordinate", "initial"});
         const VecExpr along = direction(need(sf, "along", "the unit vector the second end slides along"), "'along' of " + sw);
         const YAML::Node cn = need(sf, "coordinate", "the name of the slide's coordinate (m, from the second end's position)");
-        const std::string cname = scalar(cn, "'coordinate' of " + sw, "a new coordinate name");
-        if (auto it = names_.find(cname); it != names_.end())
-          fail(cn, sw + ": '" + cname + "' is already " + kind_name(it->second.kind) + " at line " + std::to_string(it->second.line));
-        names_[cname] = {Kind::coordinate, line(cn)};
-        lists_[Kind::coordinate].push_back(cname);
+        const std::string cname = new_coordinate(cn, "'coordinate' of " + sw);
         const double r0 = sf.has("initial") ? number(sf.get("initial"), "'initial' of " + sw) : 0.0;
         const double len = f.has("length") ? number(f.get("length"), "'length' of " + what) : std::numeric_limits<double>::quiet_NaN();
         guard(e.line, [&] { b_->add_sliding_link(L, a, b, along, cname, r0, len, where_line(e.line)); });
