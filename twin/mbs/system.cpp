@@ -53,6 +53,61 @@ System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
     }
   }
   build_pattern(kind, dense_below);
+  build_tangent_pattern();
+}
+
+void System::build_tangent_pattern() {
+  const int n = m_.nq;
+  std::vector<std::set<int>> rows(static_cast<size_t>(n));
+  auto add = [&](const std::vector<int>& dofs) {
+    for (int a : dofs)
+      for (int c : dofs) rows[static_cast<size_t>(a)].insert(c);
+  };
+  for (const auto& b : m_.mass) add(b.dofs);
+  for (const auto& f : m_.forces) add(f->dofs());
+  w_rowptr_.assign(1, 0);
+  w_col_.clear();
+  for (const auto& r : rows) {
+    w_col_.insert(w_col_.end(), r.begin(), r.end());
+    w_rowptr_.push_back(static_cast<int>(w_col_.size()));
+  }
+  const auto slot = [&](int i, int j) {
+    const auto first = w_col_.begin() + w_rowptr_[static_cast<size_t>(i)];
+    const auto last = w_col_.begin() + w_rowptr_[static_cast<size_t>(i) + 1];
+    return static_cast<int>(std::lower_bound(first, last, j) - w_col_.begin());
+  };
+  w_mass_.assign(w_col_.size(), 0.0);
+  for (const auto& b : m_.mass)
+    for (size_t a = 0; a < b.dofs.size(); ++a)
+      for (size_t c = 0; c < b.dofs.size(); ++c)
+        w_mass_[static_cast<size_t>(slot(b.dofs[a], b.dofs[c]))] += b.M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c));
+  w_slot_.assign(K_.size(), 0);
+  for (size_t i = 0; i < m_.forces.size(); ++i) {
+    const auto& dofs = m_.forces[i]->dofs();
+    const size_t k = dofs.size();
+    for (size_t a = 0; a < k; ++a)
+      for (size_t c = 0; c < k; ++c) w_slot_[static_cast<size_t>(force_offset_[i]) + a * k + c] = slot(dofs[a], dofs[c]);
+  }
+  w_val_ = w_mass_;
+}
+
+void System::build_tangent(double cc, double ck) const {
+  std::copy(w_mass_.begin(), w_mass_.end(), w_val_.begin());
+  // The symmetric part of each block, as the assembly takes it.
+  const auto add = [&](size_t i, const double* B, double scale) {
+    const size_t k = m_.forces[i]->dofs().size(), off = static_cast<size_t>(force_offset_[i]);
+    for (size_t a = 0; a < k; ++a)
+      for (size_t c = 0; c < k; ++c) w_val_[static_cast<size_t>(w_slot_[off + a * k + c])] += 0.5 * scale * (B[a * k + c] + B[c * k + a]);
+  };
+  for (int fi : tangent_forces_) {
+    const size_t i = static_cast<size_t>(fi);
+    if (cc != 0.0) add(i, C_.data() + force_offset_[i], cc);
+    if (ck != 0.0) add(i, K_.data() + force_offset_[i], ck);
+  }
+  for (int fi : inertial_) add(static_cast<size_t>(fi), Mi_.data() + force_offset_[static_cast<size_t>(fi)], 1.0);
+  w_cc_ = cc;
+  w_ck_ = ck;
+  w_valid_ = true;
 }
 
 System::~System() = default;
@@ -201,7 +256,10 @@ void System::eval_forces(const EvalContext& x, bool tangents) {
     const auto& dofs = f->dofs();
     for (size_t a = 0; a < dofs.size(); ++a) Q[dofs[a]] += q[a];
   }
-  if (tangents) eval_inertia(x);
+  if (tangents) {
+    eval_inertia(x);
+    w_valid_ = false;
+  }
   // A NaN from a finite state stops the run naming the element that produced it (v - v
   // is 0 for finite v). From a state that is itself not finite (a diverging Newton
   // iteration), the step fails as it would anyway and the caller can retry it smaller.
@@ -217,6 +275,7 @@ void System::eval_inertia(const EvalContext& x) {
     std::fill_n(B, k * k, 0.0);
     m_.forces[static_cast<size_t>(i)]->inertia(x, B);
   }
+  if (!inertial_.empty()) w_valid_ = false;
 }
 
 void System::report_non_finite_force(const EvalContext& x) const {
@@ -280,21 +339,16 @@ void System::inertia_add(const double* v, double* out) const {
 }
 
 void System::tangent_add(double cc, double ck, const double* v, double* out) const {
-  mass_add(v, out);
-  // One pass over each force block: (cc C + ck K) v, then the inertial blocks.
-  for (int fi : tangent_forces_) {
-    const size_t i = static_cast<size_t>(fi);
-    const std::vector<int>& dofs = m_.forces[i]->dofs();
-    const int k = static_cast<int>(dofs.size());
-    const double* C = C_.data() + force_offset_[i];
-    const double* K = K_.data() + force_offset_[i];
-    for (int a = 0; a < k; ++a) {
-      double s = 0.0;
-      for (int c = 0; c < k; ++c) s += (cc * C[a * k + c] + ck * K[a * k + c]) * v[dofs[c]];
-      out[dofs[a]] += s;
-    }
+  if (!w_valid_ || cc != w_cc_ || ck != w_ck_) build_tangent(cc, ck);
+  const int n = m_.nq;
+  const int* rp = w_rowptr_.data();
+  const int* col = w_col_.data();
+  const double* val = w_val_.data();
+  for (int i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (int k = rp[i]; k < rp[i + 1]; ++k) s += val[k] * v[col[k]];
+    out[i] += s;
   }
-  inertia_add(v, out);
 }
 
 Eigen::VectorXd System::row_norms_squared() const {

@@ -47,7 +47,9 @@ class System {
   void jac_transpose_add(const double* w, double* out) const;
   void mass_add(const double* v, double* out) const;  // the constant M only
   void inertia_add(const double* v, double* out) const;  // the inertial elements' blocks
-  // out += (M + inertia blocks + cc C + ck K) v, in one pass over each force block.
+  // out += W v, W = M + inertia blocks + cc C + ck K (the symmetric part of each block, as
+  // assemble() takes it), from one compressed-row matrix merged once per tangent
+  // evaluation (a projection and matrix-R's tangent take several products of it).
   void tangent_add(double cc, double ck, const double* v, double* out) const;
 
   // Assembles A into the solver's values (row_weight: per constraint row, null = 1), then
@@ -105,6 +107,16 @@ class System {
   std::vector<double> Mi_;     // inertial elements' -dQ/dqdd, at force_offset_
   std::vector<int> inertial_;  // indices of the inertial force elements
   std::vector<int> tangent_forces_;  // indices of the force elements with K or C
+  // W of tangent_add in compressed rows (full, both triangles): pattern of the mass and
+  // force blocks; the constant M part; each force block entry's slot; the values for
+  // (w_cc_, w_ck_), rebuilt when the blocks change.
+  void build_tangent_pattern();
+  void build_tangent(double cc, double ck) const;
+  std::vector<int> w_rowptr_, w_col_, w_slot_;
+  std::vector<double> w_mass_;
+  mutable std::vector<double> w_val_;
+  mutable double w_cc_ = 0.0, w_ck_ = 0.0;
+  mutable bool w_valid_ = false;
   std::vector<Block> mass_blocks_, constraint_blocks_, force_blocks_;
   std::vector<int> diag_slot_;
   std::vector<double> mass_values_;  // M scattered into the pattern, once
