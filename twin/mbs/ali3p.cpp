@@ -158,8 +158,9 @@ class Ali3p final : public FormulationBase {
     // projected velocities: A qdd* = W qdd - dt^2/4 Phi_q^T alpha (Phidot_q qd* + Phi_tt).
     // With the reused factorization, refinement (refined()) must correct by less than
     // 1e-3 of what the Newton tolerance leaves in the rates, 2/dt and 4/dt^2 times
-    // tolerance x scale (the car at 20 m/s: 5e-7 m/s and 1e-3 m/s^2 at most, in one
-    // sweep; its tolerance allows 5e-4 m/s and 0.9 m/s^2).
+    // tolerance x scale (the car at 20 m/s: one sweep corrects its velocities by 5e-10 to
+    // 6e-7 m/s and its accelerations by up to 1.4e-3 m/s^2; its tolerance, 1e-8 of 2.3 m,
+    // leaves 4.6e-5 m/s and 0.09 m/s^2 in them).
     const double left = 1e-3 * options_.tolerance * update_scale(d.q);
     proj_qd_ = d.qd;
     proj_qdd_ = d.qdd;
@@ -201,7 +202,7 @@ class Ali3p final : public FormulationBase {
   // (taken where it was factorized: the predictor, on a step that converges on it);
   // returns the correction's inf-norm. A sweep shrinks the error by about penalty_ratio
   // times the relative change of Phi_q between the two, which depends on the mechanism:
-  // measured 4e-7 for the car at 20 m/s (one sweep corrects its velocities by 5e-10 m/s);
+  // measured 4e-7 in most of the car's steps at 20 m/s, 0.7 in some;
   // the scooter's spinning rim points leave 8e-3 m/s to correct, the double pendulum at
   // tolerance 1e-12 does not contract at all.
   double refine(const Eigen::VectorXd& b, Eigen::VectorXd& x, double dt, const Eigen::VectorXd& weight) {
