@@ -229,8 +229,7 @@ void FormulationBase::solve_velocities(Data& d) {
   double viol = 0.0;
   for (int it = 0; it < 50; ++it) {
     r_.setZero();
-    sys_.mass_add(qd_target.data(), r_.data());
-    sys_.inertia_add(qd_target.data(), r_.data());
+    sys_.tangent_add(0.0, 0.0, qd_target.data(), r_.data());  // (M + the inertial blocks) qd_target
     r_ += eps * qd_target;
     wq = alpha.cwiseProduct(sys_.phi_t) + sigma_;
     w_.setZero();

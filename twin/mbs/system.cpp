@@ -311,17 +311,6 @@ void System::jac_transpose_add(const double* w, double* out) const {
   for (size_t k = 0; k < n; ++k) out[dof[k]] += J[k] * w[row[k]];
 }
 
-namespace {
-void block_add(const std::vector<int>& dofs, const double* B, const double* v, double* out) {
-  const int k = static_cast<int>(dofs.size());
-  for (int a = 0; a < k; ++a) {
-    double s = 0.0;
-    for (int c = 0; c < k; ++c) s += B[a * k + c] * v[dofs[c]];
-    out[dofs[a]] += s;
-  }
-}
-}  // namespace
-
 void System::mass_add(const double* v, double* out) const {
   // M in compressed rows, summed over the blocks once (constructor).
   const int n = m_.nq;
@@ -331,11 +320,6 @@ void System::mass_add(const double* v, double* out) const {
       s += mass_val_[static_cast<size_t>(k)] * v[mass_col_[static_cast<size_t>(k)]];
     out[i] += s;
   }
-}
-
-void System::inertia_add(const double* v, double* out) const {
-  for (int i : inertial_)
-    block_add(m_.forces[static_cast<size_t>(i)]->dofs(), Mi_.data() + force_offset_[static_cast<size_t>(i)], v, out);
 }
 
 void System::tangent_add(double cc, double ck, const double* v, double* out) const {

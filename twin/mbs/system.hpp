@@ -46,7 +46,6 @@ class System {
   void jac_times(const double* v, double* out) const;
   void jac_transpose_add(const double* w, double* out) const;
   void mass_add(const double* v, double* out) const;  // the constant M only
-  void inertia_add(const double* v, double* out) const;  // the inertial elements' blocks
   // out += W v, W = M + inertia blocks + cc C + ck K (the symmetric part of each block, as
   // assemble() takes it), from one compressed-row matrix merged once per tangent
   // evaluation (a projection and matrix-R's tangent take several products of it).
