@@ -901,7 +901,7 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
   auto* xi = sim->add_option("--penalty-xi", given->xi, "penalty formulation: damping ratio (default 1)");
   auto* om = sim->add_option("--penalty-omega", given->omega,
                              "penalty formulation: natural frequency, rad/s (default 10)");
-  sim->add_option("--solver", opts->solver, "linear solver: auto (dense below 48 coordinates, else sparse) | sparse (CHOLMOD ordering and symbolic analysis, LDL^T over them) | cholmod (CHOLMOD's numeric factorization too) | dense")
+  sim->add_option("--solver", opts->solver, "linear solver: auto (dense up to 16 coordinates, else sparse) | sparse (CHOLMOD ordering and symbolic analysis, Cholesky over them, in dense blocks where L's columns share their patterns) | cholmod (CHOLMOD's numeric factorization too) | dense")
       ->check(CLI::IsMember({"auto", "sparse", "cholmod", "dense"}))
       ->capture_default_str();
   sim->add_option("--set", opts->overrides,

@@ -21,6 +21,7 @@
 
 #include "twin/mbs/constraints.hpp"
 #include "twin/mbs/integrator.hpp"
+#include "twin/mbs/linear_solvers.hpp"
 #include "twin/mbs/model_builder.hpp"
 
 // ---- allocation counting ----------------------------------------------------------------
@@ -1429,12 +1430,49 @@ std::shared_ptr<const Model> chain(int n) {
   return std::make_shared<const Model>(b.build());
 }
 
-// 30 bars: 60 coordinates, above dense_below = 48, so the sparse LDL^T factorizes and
-// solves (automatic), or CHOLMOD itself (cholmod).
+// 30 bars: 60 coordinates, above dense_below = 17, so the sparse LDL^T factorizes and
+// solves (automatic; the chain's columns share little, so entry by entry), or CHOLMOD
+// itself (cholmod).
 // cholmod_solve2 (SuiteSparse 5.12) re-creates its Y/E workspace at every call: it leaves
 // them reshaped, so cholmod_ensure_dense finds the wrong dimensions on the next call and
 // frees and reallocates them (2-3 mallocs per solve). Before b5001da, cholmod_factorize
 // also built the permuted copy A(p,p) at every call (cholmod_ptranspose).
+// The supernodal kernel (the car's) on a block pattern: four dense 12 x 12 blocks coupled
+// through a dense 20 x 20 one. Its factorizations and solves allocate nothing.
+TEST(EngineAllocation, SupernodalFactorizationAndSolveDoNotAllocate) {
+  const int block = 12, blocks = 4, hub = 20, n = block * blocks + hub;
+  auto coupled = [&](int i, int j) {  // i <= j
+    return j >= block * blocks || i / block == j / block;
+  };
+  std::vector<int> colptr{0}, rowind;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i <= j; ++i)
+      if (coupled(i, j)) rowind.push_back(i);
+    colptr.push_back(static_cast<int>(rowind.size()));
+  }
+  auto solver = make_sparse_solver(LinearSolverKind::sparse, n, colptr, rowind, SparseKernel::supernodal);
+  SuiteSparseHook hook;
+  Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, 1.0, 2.0), x(n);
+  alloc_count::news = alloc_count::mallocs = alloc_count::suitesparse = 0;
+  alloc_count::enabled = true;
+  bool ok = true;
+  for (int round = 0; round < 3; ++round) {
+    double* v = solver->values();
+    for (int j = 0; j < n; ++j)
+      for (int k = colptr[static_cast<size_t>(j)]; k < colptr[static_cast<size_t>(j) + 1]; ++k)
+        v[k] = rowind[static_cast<size_t>(k)] == j ? 2.0 * n + round : 1.0 / (1 + j + rowind[static_cast<size_t>(k)]);
+    int failed = -1;
+    ok = solver->factorize(&failed) && ok;
+    solver->solve(b.data(), x.data());
+    solver->solve_unit(n / 2, x.data(), n);
+  }
+  alloc_count::enabled = false;
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(alloc_count::news, 0);
+  EXPECT_EQ(alloc_count::mallocs, 0);
+  EXPECT_EQ(alloc_count::suitesparse, 0);
+}
+
 TEST(EngineAllocation, Ali3pStepDoesNotAllocateSparse) {
   expect_no_allocation(chain(30), Formulation::ali3p, 3, "sparse");
 }

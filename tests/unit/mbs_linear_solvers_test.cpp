@@ -61,15 +61,34 @@ void fill(SymmetricSolver& s, const Problem& p, bool dense) {
       v[k] = p.A(p.rowind[static_cast<size_t>(k)], j);
 }
 
+// Every solver under test: the dense one, CHOLMOD, and the sparse kind with each kernel.
+struct Kind {
+  LinearSolverKind kind;
+  SparseKernel kernel = SparseKernel::automatic;
+  std::string label() const {
+    const char* k[] = {"automatic", "sparse", "cholmod", "dense"};
+    const char* e[] = {"", " simplicial", " supernodal"};
+    return std::string(k[static_cast<int>(kind)]) + e[static_cast<int>(kernel)];
+  }
+  bool dense() const { return kind == LinearSolverKind::dense; }
+  std::unique_ptr<SymmetricSolver> make(const Problem& p) const {
+    return dense() ? make_dense_solver(p.n) : make_sparse_solver(kind, p.n, p.colptr, p.rowind, kernel);
+  }
+};
+const Kind kAllKinds[] = {{LinearSolverKind::sparse, SparseKernel::simplicial},
+                          {LinearSolverKind::sparse, SparseKernel::supernodal},
+                          {LinearSolverKind::cholmod},
+                          {LinearSolverKind::dense}};
+
 TEST(LinearSolvers, AgreeWithEigenCholesky) {
   for (int n : {5, 40, 200}) {
     const Problem p = make_problem(n, 7u + static_cast<unsigned>(n), true);
     Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
     const Eigen::VectorXd ref = p.A.llt().solve(b);
-    for (LinearSolverKind kind : {LinearSolverKind::sparse, LinearSolverKind::cholmod, LinearSolverKind::dense}) {
-      SCOPED_TRACE("n = " + std::to_string(n) + ", kind " + std::to_string(static_cast<int>(kind)));
-      const bool dense = kind == LinearSolverKind::dense;
-      auto s = dense ? make_dense_solver(n) : make_sparse_solver(kind, n, p.colptr, p.rowind);
+    for (const Kind& kind : kAllKinds) {
+      SCOPED_TRACE("n = " + std::to_string(n) + ", " + kind.label());
+      const bool dense = kind.dense();
+      auto s = kind.make(p);
       // Twice, with different values: the second factorization must not see the first.
       for (double scale : {1.0, 3.0}) {
         Problem q = p;
@@ -122,9 +141,10 @@ TEST(LinearSolvers, BlockPatternsOfNaturalCoordinatesAgreeWithEigen) {
     const Problem p = make_block_problem(blocks, 11u + static_cast<unsigned>(blocks));
     const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(p.n, 2.0, -1.0);
     const Eigen::VectorXd ref = p.A.llt().solve(b);
-    for (LinearSolverKind kind : {LinearSolverKind::sparse, LinearSolverKind::cholmod}) {
-      SCOPED_TRACE("blocks " + std::to_string(blocks) + ", kind " + std::to_string(static_cast<int>(kind)));
-      auto s = make_sparse_solver(kind, p.n, p.colptr, p.rowind);
+    for (const Kind& kind : kAllKinds) {
+      if (kind.dense()) continue;
+      SCOPED_TRACE("blocks " + std::to_string(blocks) + ", " + kind.label());
+      auto s = kind.make(p);
       fill(*s, p, false);
       int failed = -2;
       ASSERT_TRUE(s->factorize(&failed));
@@ -142,15 +162,17 @@ TEST(LinearSolvers, BlockPatternsOfNaturalCoordinatesAgreeWithEigen) {
 TEST(LinearSolvers, IndefiniteMatrixIsReportedWithAColumn) {
   const int n = 40;
   const Problem p = make_problem(n, 3u, false);
-  for (LinearSolverKind kind : {LinearSolverKind::sparse, LinearSolverKind::cholmod, LinearSolverKind::dense}) {
-    SCOPED_TRACE(static_cast<int>(kind));
-    const bool dense = kind == LinearSolverKind::dense;
-    auto s = dense ? make_dense_solver(n) : make_sparse_solver(kind, n, p.colptr, p.rowind);
+  std::vector<int> failed_sparse;  // the column each sparse kernel reports
+  for (const Kind& kind : kAllKinds) {
+    SCOPED_TRACE(kind.label());
+    const bool dense = kind.dense();
+    auto s = kind.make(p);
     fill(*s, p, dense);
     int failed = -1;
     EXPECT_FALSE(s->factorize(&failed));
     EXPECT_GE(failed, 0);
     EXPECT_LT(failed, n);
+    if (kind.kind == LinearSolverKind::sparse) failed_sparse.push_back(failed);
     // And it recovers: the definite matrix factorizes afterwards.
     const Problem ok = make_problem(n, 3u, true);
     fill(*s, ok, dense);
@@ -158,6 +180,58 @@ TEST(LinearSolvers, IndefiniteMatrixIsReportedWithAColumn) {
     Eigen::VectorXd b = Eigen::VectorXd::Ones(n), x(n);
     s->solve(b.data(), x.data());
     EXPECT_LT((ok.A * x - b).lpNorm<Eigen::Infinity>(), 1e-12);
+  }
+  // Both kernels eliminate in the same order: the same pivot fails first.
+  ASSERT_EQ(failed_sparse.size(), 2u);
+  EXPECT_EQ(failed_sparse[0], failed_sparse[1]);
+}
+
+// The shape of a vehicle's matrix: corners (dense blocks) that couple only through a
+// chassis block, each corner's columns one supernode, the chassis another, plus single
+// coordinates coupled to one corner and the chassis. The supernodal kernel against Eigen,
+// with values changing between factorizations.
+TEST(LinearSolvers, CornersOnAChassisAgreeWithEigen) {
+  const int corner = 14, chassis = 26, corners = 4;
+  const int n = corners * (corner + 1) + chassis;
+  std::mt19937 rng(5u);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::MatrixXd pattern = Eigen::MatrixXd::Zero(n, n);
+  const int c0 = corners * (corner + 1);
+  for (int k = 0; k < corners; ++k) {
+    const int b = k * (corner + 1);
+    pattern.block(b, b, corner, corner).setOnes();
+    pattern.block(b, c0, corner, chassis).setOnes();
+    pattern(b + corner, b + 3) = pattern(b + corner, c0 + 1) = 1.0;  // a single coordinate
+  }
+  pattern.block(c0, c0, chassis, chassis).setOnes();
+  pattern = (pattern + pattern.transpose()).eval();
+  Problem p;
+  p.n = n;
+  for (int j = 0; j < n; ++j) {
+    p.colptr.push_back(static_cast<int>(p.rowind.size()));
+    for (int i = 0; i <= j; ++i)
+      if (i == j || pattern(i, j) != 0.0) p.rowind.push_back(i);
+  }
+  p.colptr.push_back(static_cast<int>(p.rowind.size()));
+  auto s = make_sparse_solver(LinearSolverKind::sparse, n, p.colptr, p.rowind, SparseKernel::supernodal);
+  auto automatic = make_sparse_solver(LinearSolverKind::sparse, n, p.colptr, p.rowind);
+  for (int round = 0; round < 3; ++round) {
+    SCOPED_TRACE(round);
+    p.A = Eigen::MatrixXd::Zero(n, n);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < j; ++i)
+        if (pattern(i, j) != 0.0) p.A(i, j) = p.A(j, i) = u(rng);
+    for (int j = 0; j < n; ++j) p.A(j, j) = p.A.row(j).cwiseAbs().sum() + 0.5;
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -3.0, 1.0);
+    const Eigen::VectorXd ref = p.A.llt().solve(b);
+    for (SymmetricSolver* solver : {s.get(), automatic.get()}) {
+      fill(*solver, p, false);
+      int failed = -2;
+      ASSERT_TRUE(solver->factorize(&failed));
+      Eigen::VectorXd x = b;
+      solver->solve(x.data(), x.data());
+      EXPECT_LT((x - ref).lpNorm<Eigen::Infinity>(), 1e-13 * ref.lpNorm<Eigen::Infinity>());
+    }
   }
 }
 

@@ -20,8 +20,9 @@ Formulation parse_formulation(const std::string& s);  // "ali3p" | "matrixr" | "
 std::string to_string(Formulation f);
 
 // automatic: dense below dense_below coordinates, else sparse. sparse: CHOLMOD's ordering
-// and symbolic analysis, numeric LDL^T replayed over them; cholmod: CHOLMOD's numeric
-// factorization as well; dense: Cholesky on the full matrix.
+// and symbolic analysis, the numeric factorization replayed over them (entry by entry or
+// in dense blocks, linear_solvers.hpp); cholmod: CHOLMOD's numeric factorization as well;
+// dense: Cholesky on the full matrix.
 enum class LinearSolverKind { automatic, sparse, cholmod, dense };
 
 struct IntegratorOptions {
@@ -33,7 +34,7 @@ struct IntegratorOptions {
   double penalty_xi = 1.0;    // penalty formulation: damping ratio
   double penalty_omega = 10.0;  // penalty formulation: natural frequency, rad/s
   LinearSolverKind solver = LinearSolverKind::automatic;
-  int dense_below = 48;       // automatic: dense Cholesky below this many coordinates
+  int dense_below = 17;       // automatic: dense Cholesky below this many coordinates
   bool full_newton = false;   // refactorize at every iteration (default: modified Newton)
   double penalty_ratio = 1e6;  // ALI3-P, alpha = 0: dt^2/4 alpha |Phi_q row|^2 / M, M the mean of M's diagonal
 };

@@ -1,5 +1,7 @@
 #include "twin/mbs/linear_solvers.hpp"
 
+#include "twin/mbs/sparse_symbolic.hpp"
+
 #include <cholmod.h>
 
 #include <algorithm>
@@ -251,6 +253,49 @@ class CholmodSolver final : public SymmetricSolver {
   std::vector<int> perm_, to_perm_;
 };
 
+}  // namespace
+
+SparseSymbolic analyze_sparse(int n, const std::vector<int>& colptr, const std::vector<int>& rowind) {
+  cholmod_common c{};
+  start_quiet(&c);
+  SparseSymbolic out;
+  out.n = n;
+  PermutedPattern p = permute_pattern(n, colptr, rowind, &c);
+  out.perm = std::move(p.perm);
+  out.to_perm = std::move(p.to_perm);
+  out.Ap.assign(static_cast<const int*>(p.A->p), static_cast<const int*>(p.A->p) + n + 1);
+  out.Ai.assign(static_cast<const int*>(p.A->i), static_cast<const int*>(p.A->i) + out.Ap.back());
+  // Elimination tree and the pattern of every row of L, from CHOLMOD.
+  std::vector<int> parent(static_cast<size_t>(n));
+  cholmod_sparse* R = cholmod_allocate_sparse(n, 1, n, 0, 1, 0, CHOLMOD_PATTERN, &c);
+  const bool ok = cholmod_etree(p.A, parent.data(), &c) && R;
+  std::vector<std::vector<int>> row_pattern(static_cast<size_t>(n));
+  std::vector<int> count(static_cast<size_t>(n), 0);
+  for (int k = 0; ok && k < n; ++k) {
+    if (!cholmod_row_subtree(p.A, nullptr, static_cast<size_t>(k), parent.data(), R, &c)) break;
+    const int* Rp = static_cast<const int*>(R->p);
+    const int* Ri = static_cast<const int*>(R->i);
+    auto& row = row_pattern[static_cast<size_t>(k)];
+    row.assign(Ri, Ri + Rp[1]);
+    for (int j : row) ++count[static_cast<size_t>(j)];
+  }
+  const bool complete = ok && c.status == CHOLMOD_OK;
+  cholmod_free_sparse(&R, &c);
+  cholmod_free_sparse(&p.A, &c);
+  cholmod_finish(&c);
+  if (!complete) throw std::runtime_error("CHOLMOD: elimination tree or row patterns failed");
+  // Columns of L (strictly lower part), rows ascending: fill them row by row.
+  out.Lp.assign(static_cast<size_t>(n) + 1, 0);
+  for (int j = 0; j < n; ++j) out.Lp[static_cast<size_t>(j) + 1] = out.Lp[static_cast<size_t>(j)] + count[static_cast<size_t>(j)];
+  out.Li.assign(static_cast<size_t>(out.Lp.back()), 0);
+  std::vector<int> next(out.Lp.begin(), out.Lp.end() - 1);
+  for (int k = 0; k < n; ++k)
+    for (int j : row_pattern[static_cast<size_t>(k)]) out.Li[static_cast<size_t>(next[static_cast<size_t>(j)]++)] = k;
+  return out;
+}
+
+namespace {
+
 // LDL^T with CHOLMOD's symbolic analysis and our numeric replay of it. Why not CHOLMOD's
 // numeric factorization: its simplicial row factorization rediscovers the pattern of each
 // row of L through the elimination tree and carries general-purpose bookkeeping at every
@@ -265,54 +310,27 @@ class CholmodSolver final : public SymmetricSolver {
 // rows ascending, so the entries computed before row k are those before slot(k, j).
 class SparseLdltSolver final : public SymmetricSolver {
  public:
-  SparseLdltSolver(int n, const std::vector<int>& colptr, const std::vector<int>& rowind) : n_(n) {
-    cholmod_common c{};
-    start_quiet(&c);
-    values_.assign(rowind.size(), 0.0);
-    PermutedPattern p = permute_pattern(n, colptr, rowind, &c);
-    perm_ = std::move(p.perm);
-    to_perm_ = std::move(p.to_perm);
-    Ap_.assign(static_cast<const int*>(p.A->p), static_cast<const int*>(p.A->p) + n + 1);
-    Ai_.assign(static_cast<const int*>(p.A->i), static_cast<const int*>(p.A->i) + Ap_.back());
+  explicit SparseLdltSolver(SparseSymbolic sym)
+      : n_(sym.n), perm_(std::move(sym.perm)), to_perm_(std::move(sym.to_perm)), Ap_(std::move(sym.Ap)),
+        Ai_(std::move(sym.Ai)), Lp_(std::move(sym.Lp)), Li_(std::move(sym.Li)) {
+    values_.assign(to_perm_.size(), 0.0);
     Ax_.assign(Ai_.size(), 0.0);
-    // Elimination tree and the pattern of every row of L, from CHOLMOD.
-    std::vector<int> parent(static_cast<size_t>(n));
-    cholmod_sparse* R = cholmod_allocate_sparse(n, 1, n, 0, 1, 0, CHOLMOD_PATTERN, &c);
-    const bool ok = cholmod_etree(p.A, parent.data(), &c) && R;
-    std::vector<std::vector<int>> row_pattern(static_cast<size_t>(n));
-    std::vector<int> count(static_cast<size_t>(n), 0);
-    for (int k = 0; ok && k < n; ++k) {
-      if (!cholmod_row_subtree(p.A, nullptr, static_cast<size_t>(k), parent.data(), R, &c)) break;
-      const int* Rp = static_cast<const int*>(R->p);
-      const int* Ri = static_cast<const int*>(R->i);
-      auto& row = row_pattern[static_cast<size_t>(k)];
-      row.assign(Ri, Ri + Rp[1]);
-      std::sort(row.begin(), row.end());  // ascending is a topological order of L
-      for (int j : row) ++count[static_cast<size_t>(j)];
-    }
-    const bool complete = ok && c.status == CHOLMOD_OK;
-    cholmod_free_sparse(&R, &c);
-    cholmod_free_sparse(&p.A, &c);
-    cholmod_finish(&c);
-    if (!complete) throw std::runtime_error("CHOLMOD: elimination tree or row patterns failed");
-    // Columns of L (strictly lower part), rows ascending; for each row k its (j, slot) list.
-    Lp_.assign(static_cast<size_t>(n) + 1, 0);
-    for (int j = 0; j < n; ++j) Lp_[static_cast<size_t>(j) + 1] = Lp_[static_cast<size_t>(j)] + count[static_cast<size_t>(j)];
-    Li_.assign(static_cast<size_t>(Lp_.back()), 0);
     Lx_.assign(Li_.size(), 0.0);
-    std::vector<int> next(Lp_.begin(), Lp_.end() - 1);
+    // For each row k of L, its (column j, slot) list with j ascending (a topological order).
+    std::vector<std::vector<std::pair<int, int>>> rows(static_cast<size_t>(n_));
+    for (int j = 0; j < n_; ++j)
+      for (int p = Lp_[static_cast<size_t>(j)]; p < Lp_[static_cast<size_t>(j) + 1]; ++p)
+        rows[static_cast<size_t>(Li_[static_cast<size_t>(p)])].push_back({j, p});
     rp_.assign(1, 0);
-    for (int k = 0; k < n; ++k) {
-      for (int j : row_pattern[static_cast<size_t>(k)]) {
-        const int slot = next[static_cast<size_t>(j)]++;
-        Li_[static_cast<size_t>(slot)] = k;
+    for (const auto& row : rows) {
+      for (const auto& [j, slot] : row) {
         rcol_.push_back(j);
         rslot_.push_back(slot);
       }
       rp_.push_back(static_cast<int>(rcol_.size()));
     }
-    y_.assign(static_cast<size_t>(n), 0.0);
-    inv_d_.assign(static_cast<size_t>(n), 0.0);
+    y_.assign(static_cast<size_t>(n_), 0.0);
+    inv_d_.assign(static_cast<size_t>(n_), 0.0);
   }
   double* values() override { return values_.data(); }
   std::string name() const override { return "sparse"; }
@@ -387,9 +405,12 @@ std::unique_ptr<SymmetricSolver> make_dense_solver(int n) {
 }
 
 std::unique_ptr<SymmetricSolver> make_sparse_solver(LinearSolverKind kind, int n, const std::vector<int>& colptr,
-                                                    const std::vector<int>& rowind) {
+                                                    const std::vector<int>& rowind, SparseKernel kernel) {
   if (kind == LinearSolverKind::cholmod) return std::make_unique<CholmodSolver>(n, colptr, rowind);
-  return std::make_unique<SparseLdltSolver>(n, colptr, rowind);
+  SparseSymbolic sym = analyze_sparse(n, colptr, rowind);
+  const bool supernodal = kernel == SparseKernel::supernodal || (kernel == SparseKernel::automatic && supernodal_pays(sym));
+  if (supernodal) return make_supernodal_solver(std::move(sym));
+  return std::make_unique<SparseLdltSolver>(std::move(sym));
 }
 
 }  // namespace twin::mbs

@@ -1,10 +1,14 @@
 #pragma once
 // Symmetric positive-definite solvers over the fixed pattern of a model's system matrix.
-//  - dense:   Cholesky on the full matrix, for small models (below ~50 coordinates the
-//             sparse bookkeeping costs more than the flops it saves).
+//  - dense:   Cholesky on the full matrix, for small models: up to 16 coordinates, where
+//             its loops unroll at a size fixed at compile time (above, on the N = 10
+//             four-bar's 23, Andrews' mechanism and the 1/10 car's 42, sparse is faster).
 //  - sparse:  CHOLMOD's symbolic analysis (AMD ordering, elimination tree, the pattern of
-//             every row of L), once per model; the numeric LDL^T replays that pattern
-//             without searching it (twin/mbs/linear_solvers.cpp says why it is ours).
+//             every row of L), once per model; the numeric factorization replays that
+//             pattern without searching it (twin/mbs/linear_solvers.cpp says why it is
+//             ours): entry by entry (simplicial LDL^T) where L's columns share little,
+//             in dense blocks of columns with one pattern (supernodal Cholesky,
+//             twin/mbs/supernodal_solver.cpp) where they share enough to pay for them.
 //  - cholmod: CHOLMOD for the numeric factorization too (simplicial LDL^T), to compare.
 #include <algorithm>
 #include <memory>
@@ -35,9 +39,13 @@ class SymmetricSolver {
 
 // Dense: values() is the n x n matrix, column-major, lower triangle read.
 std::unique_ptr<SymmetricSolver> make_dense_solver(int n);
+// Which numeric kernel the sparse kind uses: chosen from L's pattern, or forced (tests).
+enum class SparseKernel { automatic, simplicial, supernodal };
+
 // Sparse kinds: the pattern is the upper triangle in compressed columns, each column's
 // rows sorted (colptr n+1, rowind); values() follow rowind.
 std::unique_ptr<SymmetricSolver> make_sparse_solver(LinearSolverKind kind, int n, const std::vector<int>& colptr,
-                                                    const std::vector<int>& rowind);
+                                                    const std::vector<int>& rowind,
+                                                    SparseKernel kernel = SparseKernel::automatic);
 
 }  // namespace twin::mbs

@@ -1,0 +1,369 @@
+// Supernodal Cholesky over CHOLMOD's symbolic analysis (sparse_symbolic.hpp).
+//
+// Natural coordinates make L's columns come in runs with one pattern: a corner of the car
+// (a knuckle's points and vectors, its wishbones' and strut's coordinates) is one run 13
+// to 14 columns wide, the chassis and what fills in with it another 26 wide. A run (a
+// supernode) is stored as one dense column-major block, its rows being the union of its
+// columns' patterns, so that the factorization and the solves work in dense kernels
+// (four lanes at a time) instead of entry by entry.
+//
+// Left-looking (Davis, Direct Methods for Sparse Linear Systems, SIAM 2006, sec. 9.1;
+// CHOLMOD's supernodal factorization does the same with BLAS): for each supernode s, every
+// earlier supernode d whose rows reach into s's columns subtracts L_d(rows >= s) L_d(rows
+// in s)^T from it, then s factorizes its own columns. The updates, their row maps and the
+// place of every matrix entry in the blocks are computed once, in the constructor.
+//
+// Why not CHOLMOD's supernodal factorization: it calls BLAS per supernode and per update
+// with general-purpose bookkeeping and workspace; here the blocks are 1 to 26 wide and
+// every call's set-up counts (the same reason the simplicial kernel is ours).
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <stdexcept>
+
+#include "twin/mbs/sparse_symbolic.hpp"
+
+namespace twin::mbs {
+
+namespace {
+
+struct Supernode {
+  int first = 0;   // first column; its columns are first .. first + width - 1
+  int width = 0;
+  int nrows = 0;   // rows of the block: the columns themselves, then the rows below
+  int ld = 0;      // leading dimension: nrows and kSlack rows of zeros (see gemv_sub)
+  int offset = 0;  // of the block (column-major, ld x width) in the factor's storage
+  int rows = 0;    // of its row list in rows_
+  int updates_begin = 0, updates_end = 0;  // its updates from earlier supernodes in updates_
+};
+
+// What supernode d subtracts from a later supernode s: its rows from r0 on (those at or
+// after s's first column), of which the first nc fall in s's columns.
+struct Update {
+  int d = 0;
+  int r0 = 0;
+  int nc = 0;
+  int rel = 0;  // in rel_: the positions in s's row list of d's rows r0 .. nrows - 1
+};
+
+// Dense kernels on four-lane vectors (GCC/Clang vector extensions: two SSE2 operations each
+// at the x86-64 baseline, NEON pairs on AArch64). On x86-64 with GCC each kernel is also
+// compiled for x86-64-v3 (AVX2 and FMA) and the loader picks the clone the processor runs
+// (`target_clones`): one binary for every machine, a quarter of the instructions where
+// AVX2 is there. The FMA clone rounds a*b + c once instead of twice, so results differ
+// between the two kinds of machine in the last bits.
+// Written here rather than with Eigen's products: at these sizes (1 to 26 rows, 1 to 26
+// columns) Eigen's general matrix-vector product and triangular solve spend more
+// instructions on set-up than on arithmetic (callgrind on the car: 4 to 5 instructions
+// per multiply-add through them).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define TWIN_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define TWIN_SIMD_CLONES
+#endif
+
+// The helpers pass four-lane vectors by value; they are internal and inlined, so GCC's
+// note that such an ABI differs with and without AVX does not concern them.
+#pragma GCC diagnostic ignored "-Wpsabi"
+using v4d = double __attribute__((vector_size(32)));
+inline v4d load4(const double* p) {
+  v4d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(double* p, v4d v) { std::memcpy(p, &v, sizeof v); }
+inline v4d splat(double x) { return v4d{x, x, x, x}; }
+inline double sum(v4d v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+
+// The kernels run over whole vectors of four: up to kSlack entries past n are read and
+// written. Every block of L has kSlack zero rows below its last (they stay zero: each
+// update adds products of zeros to them) and the scratch vectors as many spare entries.
+constexpr int kSlack = 3;
+
+// y[0:n] -= A x: A column-major (column k at A + k lda), x[k] at x + k incx.
+TWIN_SIMD_CLONES
+void gemv_sub(int n, int K, const double* __restrict A, int lda, const double* __restrict x, int incx,
+              double* __restrict y) {
+  int k = 0;
+  for (; k + 4 <= K; k += 4) {  // four columns per pass over y
+    const double* a0 = A + static_cast<ptrdiff_t>(k) * lda;
+    const double *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+    const double x0 = x[k * incx], x1 = x[(k + 1) * incx], x2 = x[(k + 2) * incx], x3 = x[(k + 3) * incx];
+    const v4d b0 = splat(x0), b1 = splat(x1), b2 = splat(x2), b3 = splat(x3);
+    for (int i = 0; i < n; i += 4)
+      store4(y + i, load4(y + i) - load4(a0 + i) * b0 - load4(a1 + i) * b1 - load4(a2 + i) * b2 - load4(a3 + i) * b3);
+  }
+  for (; k < K; ++k) {
+    const double* a0 = A + static_cast<ptrdiff_t>(k) * lda;
+    const v4d b0 = splat(x[k * incx]);
+    for (int i = 0; i < n; i += 4) store4(y + i, load4(y + i) - load4(a0 + i) * b0);
+  }
+}
+
+// y[c] -= A(:, c) . x for c < C: A column-major (n rows used, column c at A + c lda); the
+// slack entries of x must be finite (they meet the zero rows of A).
+TWIN_SIMD_CLONES
+void gemv_t_sub(int n, int C, const double* __restrict A, int lda, const double* __restrict x, double* __restrict y) {
+  int c = 0;
+  for (; c + 2 <= C; c += 2) {
+    const double* a0 = A + static_cast<ptrdiff_t>(c) * lda;
+    const double* a1 = a0 + lda;
+    v4d s0 = splat(0.0), s1 = splat(0.0);
+    for (int i = 0; i < n; i += 4) {
+      const v4d xv = load4(x + i);
+      s0 += load4(a0 + i) * xv;
+      s1 += load4(a1 + i) * xv;
+    }
+    y[c] -= sum(s0);
+    y[c + 1] -= sum(s1);
+  }
+  if (c < C) {
+    const double* a0 = A + static_cast<ptrdiff_t>(c) * lda;
+    v4d s0 = splat(0.0);
+    for (int i = 0; i < n; i += 4) s0 += load4(a0 + i) * load4(x + i);
+    y[c] -= sum(s0);
+  }
+}
+
+// y[0:n] *= a
+TWIN_SIMD_CLONES
+void scale(int n, double a, double* y) {
+  const v4d b = splat(a);
+  for (int i = 0; i < n; i += 4) store4(y + i, load4(y + i) * b);
+}
+
+// Columns per block of the triangular solves: the triangle inside a block goes entry by
+// entry, the rectangle below it through gemv_sub / gemv_t_sub.
+constexpr int kSolveBlock = 4;
+
+std::vector<Supernode> find_supernodes(const SparseSymbolic& sym) {
+  const int n = sym.n;
+  auto count = [&](int j) { return sym.Lp[static_cast<size_t>(j) + 1] - sym.Lp[static_cast<size_t>(j)]; };
+  // Column j + 1 continues j's supernode when j's pattern is {j + 1} and j + 1's pattern.
+  auto continues = [&](int j) {
+    if (count(j) != count(j + 1) + 1 || count(j) == 0) return false;
+    const int* a = sym.Li.data() + sym.Lp[static_cast<size_t>(j)];
+    const int* b = sym.Li.data() + sym.Lp[static_cast<size_t>(j) + 1];
+    return a[0] == j + 1 && std::equal(a + 1, a + count(j), b);
+  };
+  std::vector<Supernode> out;
+  for (int j = 0; j < n; ++j) {
+    if (j == 0 || !continues(j - 1)) {
+      Supernode s;
+      s.first = j;
+      s.nrows = 1 + count(j);
+      out.push_back(s);
+    }
+    ++out.back().width;
+  }
+  return out;
+}
+
+class SupernodalSolver final : public SymmetricSolver {
+ public:
+  explicit SupernodalSolver(SparseSymbolic sym) : n_(sym.n), perm_(std::move(sym.perm)) {
+    sn_ = find_supernodes(sym);
+    std::vector<int> sup_of(static_cast<size_t>(n_));
+    int offset = 0;
+    for (size_t k = 0; k < sn_.size(); ++k) {
+      Supernode& s = sn_[k];
+      s.offset = offset;
+      s.ld = s.nrows + kSlack;
+      offset += s.ld * s.width;
+      s.rows = static_cast<int>(rows_.size());
+      rows_.push_back(s.first);
+      const int p0 = sym.Lp[static_cast<size_t>(s.first)], p1 = sym.Lp[static_cast<size_t>(s.first) + 1];
+      rows_.insert(rows_.end(), sym.Li.begin() + p0, sym.Li.begin() + p1);
+      for (int c = 0; c < s.width; ++c) sup_of[static_cast<size_t>(s.first + c)] = static_cast<int>(k);
+    }
+    Lx_.assign(static_cast<size_t>(offset), 0.0);
+    auto position = [&](const Supernode& s, int row) {  // of a row in s's row list
+      const int* b = rows_.data() + s.rows;
+      const int* p = std::lower_bound(b, b + s.nrows, row);
+      if (p == b + s.nrows || *p != row) throw std::logic_error("supernodal solver: row outside its supernode's pattern");
+      return static_cast<int>(p - b);
+    };
+    // Updates, grouped by the supernode they go to (in order of d within a group).
+    std::vector<std::vector<Update>> to(sn_.size());
+    size_t max_rows = 0;
+    for (size_t k = 0; k < sn_.size(); ++k) {
+      const Supernode& d = sn_[k];
+      max_rows = std::max(max_rows, static_cast<size_t>(d.ld));
+      const int* rows = rows_.data() + d.rows;
+      for (int r = d.width; r < d.nrows;) {
+        const Supernode& s = sn_[static_cast<size_t>(sup_of[static_cast<size_t>(rows[r])])];
+        int q = r;
+        while (q < d.nrows && rows[q] < s.first + s.width) ++q;
+        Update u;
+        u.d = static_cast<int>(k);
+        u.r0 = r;
+        u.nc = q - r;
+        u.rel = static_cast<int>(rel_.size());
+        for (int i = r; i < d.nrows; ++i) rel_.push_back(position(s, rows[i]));
+        to[static_cast<size_t>(sup_of[static_cast<size_t>(rows[r])])].push_back(u);
+        r = q;
+      }
+    }
+    for (size_t k = 0; k < sn_.size(); ++k) {
+      sn_[k].updates_begin = static_cast<int>(updates_.size());
+      updates_.insert(updates_.end(), to[k].begin(), to[k].end());
+      sn_[k].updates_end = static_cast<int>(updates_.size());
+    }
+    // Where each matrix entry goes: A(i, k), i <= k, is the block entry (row k, column i).
+    std::vector<int> at(sym.Ai.size());
+    for (int k = 0; k < n_; ++k)
+      for (int a = sym.Ap[static_cast<size_t>(k)]; a < sym.Ap[static_cast<size_t>(k) + 1]; ++a) {
+        const int i = sym.Ai[static_cast<size_t>(a)];
+        const Supernode& s = sn_[static_cast<size_t>(sup_of[static_cast<size_t>(i)])];
+        at[static_cast<size_t>(a)] = s.offset + (i - s.first) * s.ld + position(s, k);
+      }
+    map_.resize(sym.to_perm.size());
+    for (size_t t = 0; t < map_.size(); ++t) map_[t] = at[static_cast<size_t>(sym.to_perm[t])];
+    for (const Supernode& s : sn_)
+      for (int c = 0; c < s.width; ++c) diag_.push_back(s.offset + c * s.ld + c);
+    values_.assign(map_.size(), 0.0);
+    c_.assign(max_rows, 0.0);
+    y_.assign(static_cast<size_t>(n_), 0.0);
+    inv_diag_.assign(static_cast<size_t>(n_), 0.0);
+    t_.assign(max_rows, 0.0);
+  }
+  double* values() override { return values_.data(); }
+  std::string name() const override { return "sparse"; }
+
+  bool factorize(int* failed) override {
+    double* L = Lx_.data();
+    std::fill(Lx_.begin(), Lx_.end(), 0.0);
+    for (size_t t = 0; t < map_.size(); ++t) L[map_[t]] = values_[t];
+    double max_diag = 0.0;
+    for (int p : diag_) max_diag = std::max(max_diag, std::abs(L[p]));
+    const double tiny = 1e-14 * std::max(max_diag, 1e-300);
+    for (const Supernode& s : sn_) {
+      double* Ls = L + s.offset;
+      const int m = s.nrows, ld = s.ld;
+      for (int k = s.updates_begin; k < s.updates_end; ++k) {
+        const Update& u = updates_[static_cast<size_t>(k)];
+        const Supernode& d = sn_[static_cast<size_t>(u.d)];
+        const int nr = d.nrows - u.r0;
+        const double* B = L + d.offset + u.r0;  // d's rows from r0 on, column k at B + k d.ld
+        const int* rows = rows_.data() + d.rows + u.r0;
+        const int* rel = rel_.data() + u.rel;
+        for (int c = 0; c < u.nc; ++c) {  // column rows[c] of s: rows c .. nr - 1 of B B(c, :)^T
+          double* col = Ls + static_cast<ptrdiff_t>(rows[c] - s.first) * ld;
+          double* t = c_.data();
+          std::fill_n(t, nr - c, 0.0);
+          gemv_sub(nr - c, d.width, B + c, d.ld, B + c, d.ld, t);
+          for (int r = c; r < nr; ++r) col[rel[r]] += t[r - c];
+        }
+      }
+      for (int j = 0; j < s.width; ++j) {  // left-looking inside the block
+        double* cj = Ls + static_cast<ptrdiff_t>(j) * ld + j;
+        gemv_sub(m - j, j, Ls + j, ld, Ls + j, ld, cj);
+        const double dj = cj[0];
+        if (!(dj > tiny)) {
+          if (failed) *failed = perm_[static_cast<size_t>(s.first + j)];
+          return false;
+        }
+        const double ljj = std::sqrt(dj), inv = 1.0 / ljj;
+        cj[0] = ljj;
+        inv_diag_[static_cast<size_t>(s.first + j)] = inv;
+        scale(m - j - 1, inv, cj + 1);
+      }
+    }
+    return true;
+  }
+
+  void solve(const double* b, double* x) override {
+    const double* L = Lx_.data();
+    const int* perm = perm_.data();
+    double* y = y_.data();
+    for (int k = 0; k < n_; ++k) y[k] = b[perm[k]];
+    double* z = t_.data();  // one supernode's rows: its own columns, then those below
+    for (const Supernode& s : sn_) {  // L y = b
+      const double* Ls = L + s.offset;
+      const int m = s.nrows, w = s.width, ld = s.ld;
+      std::copy_n(y + s.first, w, z);
+      std::fill_n(z + w, ld - w, 0.0);
+      for (int j0 = 0; j0 < w; j0 += kSolveBlock) {
+        const int j1 = std::min(w, j0 + kSolveBlock);
+        const double* inv = inv_diag_.data() + s.first;
+        if (j1 - j0 == 4) {  // the whole triangle, unrolled
+          const double* c0 = Ls + static_cast<ptrdiff_t>(j0) * ld + j0;
+          const double *c1 = c0 + ld, *c2 = c1 + ld;
+          const double z0 = z[j0] * inv[j0];
+          const double z1 = (z[j0 + 1] - c0[1] * z0) * inv[j0 + 1];
+          const double z2 = (z[j0 + 2] - c0[2] * z0 - c1[2] * z1) * inv[j0 + 2];
+          const double z3 = (z[j0 + 3] - c0[3] * z0 - c1[3] * z1 - c2[3] * z2) * inv[j0 + 3];
+          z[j0] = z0, z[j0 + 1] = z1, z[j0 + 2] = z2, z[j0 + 3] = z3;
+        } else {
+          for (int j = j0; j < j1; ++j) {
+            const double* cj = Ls + static_cast<ptrdiff_t>(j) * ld;
+            z[j] *= inv[j];
+            for (int i = j + 1; i < j1; ++i) z[i] -= cj[i] * z[j];
+          }
+        }
+        gemv_sub(m - j1, j1 - j0, Ls + static_cast<ptrdiff_t>(j0) * ld + j1, ld, z + j0, 1, z + j1);
+      }
+      std::copy_n(z, w, y + s.first);
+      const int* rows = rows_.data() + s.rows;
+      for (int r = w; r < m; ++r) y[rows[r]] += z[r];
+    }
+    for (auto s = sn_.rbegin(); s != sn_.rend(); ++s) {  // L^T x = y
+      const double* Ls = L + s->offset;
+      const int m = s->nrows, w = s->width, ld = s->ld;
+      const int* rows = rows_.data() + s->rows;
+      std::copy_n(y + s->first, w, z);
+      for (int r = w; r < m; ++r) z[r] = y[rows[r]];
+      std::fill_n(z + m, kSlack, 0.0);
+      for (int j1 = w; j1 > 0; j1 -= kSolveBlock) {
+        const int j0 = std::max(0, j1 - kSolveBlock);
+        gemv_t_sub(m - j1, j1 - j0, Ls + static_cast<ptrdiff_t>(j0) * ld + j1, ld, z + j1, z + j0);
+        const double* inv = inv_diag_.data() + s->first;
+        if (j1 - j0 == 4) {  // the whole triangle, unrolled
+          const double* c0 = Ls + static_cast<ptrdiff_t>(j0) * ld + j0;
+          const double *c1 = c0 + ld, *c2 = c1 + ld;
+          const double z3 = z[j0 + 3] * inv[j0 + 3];
+          const double z2 = (z[j0 + 2] - c2[3] * z3) * inv[j0 + 2];
+          const double z1 = (z[j0 + 1] - c1[2] * z2 - c1[3] * z3) * inv[j0 + 1];
+          const double z0 = (z[j0] - c0[1] * z1 - c0[2] * z2 - c0[3] * z3) * inv[j0];
+          z[j0] = z0, z[j0 + 1] = z1, z[j0 + 2] = z2, z[j0 + 3] = z3;
+        } else {
+          for (int j = j1 - 1; j >= j0; --j) {
+            const double* cj = Ls + static_cast<ptrdiff_t>(j) * ld;
+            double v = z[j];
+            for (int i = j + 1; i < j1; ++i) v -= cj[i] * z[i];
+            z[j] = v * inv[j];
+          }
+        }
+      }
+      std::copy_n(z, w, y + s->first);
+    }
+    for (int k = 0; k < n_; ++k) x[perm[k]] = y[k];
+  }
+
+ private:
+  int n_;
+  std::vector<int> perm_;
+  std::vector<Supernode> sn_;
+  std::vector<Update> updates_;
+  std::vector<int> rows_, rel_, map_, diag_;
+  std::vector<double> values_, Lx_, c_, y_, inv_diag_, t_;  // inv_diag_: 1 / L(j, j) by column
+};
+
+}  // namespace
+
+// Measured (callgrind, instructions per step): the car, 70 columns in 7 supernodes (10
+// wide on average), 565 k with the simplicial kernel against 439 k; the 1/10 car, 42 in 12
+// (3.5), 354 k against 367 k; the N = 40 four-bar, 83 in 41 (2.0), simplicial by far.
+// Each supernode and each update costs a few calls whatever its size: the blocks pay
+// once they average 6 columns or more.
+bool supernodal_pays(const SparseSymbolic& sym) {
+  const std::vector<Supernode> sn = find_supernodes(sym);
+  return sym.n >= 6 * static_cast<int>(sn.size());
+}
+
+std::unique_ptr<SymmetricSolver> make_supernodal_solver(SparseSymbolic sym) {
+  return std::make_unique<SupernodalSolver>(std::move(sym));
+}
+
+}  // namespace twin::mbs
