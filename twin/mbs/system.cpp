@@ -9,6 +9,11 @@
 #include <set>
 #include <stdexcept>
 
+// The products and the assembly below are loops of gathers and scatters that GCC does
+// not vectorize; at -O2 it does not unroll them either, and their loop control then costs
+// as much as their arithmetic (the car: 9.9 instructions per Jacobian pair assembled).
+#define TWIN_UNROLL4 _Pragma("GCC unroll 4")
+
 namespace twin::mbs {
 
 System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
@@ -300,6 +305,7 @@ void System::jac_times(const double* v, double* out) const {
   const double* J = jac_.data();
   const int* row = jac_row_.data();
   const int* dof = jac_dof_.data();
+  TWIN_UNROLL4
   for (size_t k = 0; k < n; ++k) out[row[k]] += J[k] * v[dof[k]];
 }
 
@@ -308,6 +314,7 @@ void System::jac_transpose_add(const double* w, double* out) const {
   const double* J = jac_.data();
   const int* row = jac_row_.data();
   const int* dof = jac_dof_.data();
+  TWIN_UNROLL4
   for (size_t k = 0; k < n; ++k) out[dof[k]] += J[k] * w[row[k]];
 }
 
@@ -330,6 +337,7 @@ void System::tangent_add(double cc, double ck, const double* v, double* out) con
   const double* val = w_val_.data();
   for (int i = 0; i < n; ++i) {
     double s = 0.0;
+    TWIN_UNROLL4
     for (int k = rp[i]; k < rp[i + 1]; ++k) s += val[k] * v[col[k]];
     out[i] += s;
   }
@@ -374,6 +382,7 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
       const double wa = cj * (row_weight ? row_weight[l.row] : 1.0) * J[l.a];
       // The pair entries are the row's entries from column a on, contiguous in jac_.
       const double* Jr = J + l.a - l.begin;
+      TWIN_UNROLL4
       for (int k = l.begin; k < l.end; ++k) values[ps[k]] += wa * Jr[k];
     }
   }
