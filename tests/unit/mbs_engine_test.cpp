@@ -449,6 +449,47 @@ TEST(EngineConstraints, SpatialDerivativesMatchFiniteDifferences) {
   }
 }
 
+// Terms of one point summed before they take columns: P + Q - P is Q (3 columns, not 6),
+// 0.5 P + 0.5 (Q - P) + R is 0.5 Q + R, and a term whose coefficient is zero takes none;
+// the derivatives still match finite differences. A joint whose terms all cancel (two
+// locations of one body) is refused by name.
+TEST(EngineConstraints, TermsOfOneEntitySumAndZerosTakeNoColumn) {
+  ModelBuilder b("terms", 3);
+  const PointId P = b.add_point("P", {0.2, 0.1, 0.3});
+  const PointId Q = b.add_point("Q", {1.2, 0.3, 0.2});
+  const PointId R = b.add_point("R", {0.4, 1.1, 0.5});
+  const PointId S = b.add_point("S", {0.9, 0.8, 1.0});
+  VecExpr q_only = VecExpr::point(P);
+  q_only.add(VecExpr::point(Q)).add(VecExpr::point(P), -Mat3::Identity());
+  b.add_dot("q only", q_only, VecExpr::point(R), 0.0);
+  VecExpr mid = VecExpr::point(P);
+  mid.scale(0.5).add(VecExpr::diff(Q, P), 0.5 * Mat3::Identity()).add(VecExpr::point(S), Mat3::Zero());
+  b.add_dot("s", VecExpr::point(S), VecExpr::point(S), 1.81);
+  b.add_link("half", mid, VecExpr::point(R), 1.0);
+  EXPECT_THROW(
+      {
+        try {
+          b.add_dot("same body", VecExpr::diff(P, P), VecExpr::diff(Q, Q), 0.0);
+        } catch (const ModelError& e) {
+          EXPECT_NE(std::string(e.what()).find("'same body': the equation involves no coordinates"), std::string::npos)
+              << e.what();
+          throw;
+        }
+      },
+      ModelError);
+  const Model m = b.build();
+  const Constraint* c = find_constraint(m, "q only");
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->cols(), 6);  // Q and R
+  const Constraint* h = find_constraint(m, "half");
+  ASSERT_NE(h, nullptr);
+  EXPECT_EQ(h->cols(), 6);  // Q and R: P's coefficients cancel, S's zero term took none
+  for (unsigned seed : {31u, 32u}) {
+    const State st = random_state(m, seed);
+    for (const auto& k : m.constraints) expect_constraint_derivatives(*k, st);
+  }
+}
+
 TEST(EngineConstraints, DriversEvaluateTheirTimeFunctions) {
   const Model m = planar_zoo();
   State s = random_state(m, 5);

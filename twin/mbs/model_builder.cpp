@@ -3,6 +3,7 @@
 #include "twin/mbs/rotor.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -136,7 +137,21 @@ LocalExpr ModelBuilder::compile(const VecExpr& e, ColumnMap& cols) const {
   LocalExpr out;
   out.dim = dim_;
   out.constant = e.constant;
+  // Terms of one point or vector summed, and those whose coefficients cancel or are zero
+  // dropped before they take a column: the difference of two locations on one body loses
+  // its origin, a location with a zero local coordinate that axis. (On the car, a quarter
+  // of the pairs of Jacobian entries the assembly sums were of such columns: exact zeros.)
+  std::vector<VecTermRef> terms;
   for (const auto& t : e.terms) {
+    auto same = std::find_if(terms.begin(), terms.end(),
+                             [&](const VecTermRef& u) { return u.is_vector == t.is_vector && u.index == t.index; });
+    if (same == terms.end())
+      terms.push_back(t);
+    else
+      same->coeff += t.coeff;
+  }
+  for (const auto& t : terms) {
+    if ((t.coeff.array() == 0.0).all()) continue;
     const bool fixed = t.is_vector ? vectors_.at(t.index).fixed : points_.at(t.index).fixed;
     if (fixed) {
       out.constant += t.coeff * (t.is_vector ? vectors_[t.index].direction : points_[t.index].position);
@@ -154,6 +169,10 @@ LocalExpr ModelBuilder::compile(const VecExpr& e, ColumnMap& cols) const {
 int ModelBuilder::compile_coord(CoordId c, ColumnMap& cols) const { return cols.column(c.index); }
 
 void ModelBuilder::add_constraint(std::unique_ptr<Constraint> c, const std::string& label) {
+  if (c->cols() == 0)
+    throw ModelError(at(context_) + "'" + label +
+                     "': the equation involves no coordinates (every term is fixed, or the terms cancel: two "
+                     "locations on one body)");
   c->set_label(label);
   constraints_.push_back(std::move(c));
   constraint_where_.push_back(context_);
@@ -647,7 +666,8 @@ void ModelBuilder::add_link(const std::string& label, const VecExpr& a, const Ve
   const VecExpr d = VecExpr::diff(b, a);
   ColumnMap cols;
   LocalExpr de = compile(d, cols);
-  if (de.terms.empty()) throw ModelError(at(context_) + "link '" + label + "': both ends are fixed");
+  if (de.terms.empty())
+    throw ModelError(at(context_) + "link '" + label + "': both ends are fixed, or on one body (its length cannot change)");
   auto k = std::make_unique<DotConstraint>(de, de, length * length, true);
   k->set_dofs(cols.dofs());
   add_constraint(std::move(k), label);

@@ -137,6 +137,13 @@ void scale(int n, double a, double* y) {
 // entry, the rectangle below it through gemv_sub / gemv_t_sub.
 constexpr int kSolveBlock = 4;
 
+// Fundamental supernodes, then relaxed (Ashcraft & Grimes 1989): a supernode merges into
+// the next when that is its parent in the elimination tree and the merged block would
+// store at most 20 % zeros. The zeros cost flops, each supernode calls: on the car the
+// singleton columns before each corner's block merge, and its 70 columns make 5 blocks
+// (10 % allowed: 6 blocks, 410 k instructions per step; 20 %: 406 k; 30 %: 402 k); the
+// N-four-bar's 2-column supernodes stay apart (22 % zeros if two merged; CHOLMOD's rule,
+// up to 80 % in blocks of 16, made it 15-wide blocks of mostly zeros).
 std::vector<Supernode> find_supernodes(const SparseSymbolic& sym) {
   const int n = sym.n;
   auto count = [&](int j) { return sym.Lp[static_cast<size_t>(j) + 1] - sym.Lp[static_cast<size_t>(j)]; };
@@ -147,15 +154,39 @@ std::vector<Supernode> find_supernodes(const SparseSymbolic& sym) {
     const int* b = sym.Li.data() + sym.Lp[static_cast<size_t>(j) + 1];
     return a[0] == j + 1 && std::equal(a + 1, a + count(j), b);
   };
-  std::vector<Supernode> out;
+  std::vector<Supernode> fundamental;
   for (int j = 0; j < n; ++j) {
     if (j == 0 || !continues(j - 1)) {
       Supernode s;
       s.first = j;
       s.nrows = 1 + count(j);
-      out.push_back(s);
+      fundamental.push_back(s);
     }
-    ++out.back().width;
+    ++fundamental.back().width;
+  }
+  // Entries of L a block stores (its lower trapezoid) and those L has.
+  auto stored = [](const Supernode& s) { return static_cast<long>(s.width) * s.nrows - static_cast<long>(s.width) * (s.width - 1) / 2; };
+  auto entries = [&](const Supernode& s) {
+    long e = 0;
+    for (int c = s.first; c < s.first + s.width; ++c) e += 1 + count(c);
+    return e;
+  };
+  std::vector<Supernode> out;
+  for (const Supernode& t : fundamental) {
+    if (!out.empty()) {
+      const Supernode& s = out.back();
+      const int last = s.first + s.width - 1;
+      const bool parent = count(last) > 0 && sym.Li[static_cast<size_t>(sym.Lp[static_cast<size_t>(last)])] == t.first;
+      Supernode merged = s;
+      merged.width = s.width + t.width;
+      merged.nrows = s.width + t.nrows;  // the parent's rows hold the child's (etree)
+      const double zeros = static_cast<double>(stored(merged) - entries(s) - entries(t)) / static_cast<double>(stored(merged));
+      if (parent && zeros <= 0.2) {
+        out.back() = merged;
+        continue;
+      }
+    }
+    out.push_back(t);
   }
   return out;
 }
@@ -172,9 +203,13 @@ class SupernodalSolver final : public SymmetricSolver {
       s.ld = s.nrows + kSlack;
       offset += s.ld * s.width;
       s.rows = static_cast<int>(rows_.size());
-      rows_.push_back(s.first);
-      const int p0 = sym.Lp[static_cast<size_t>(s.first)], p1 = sym.Lp[static_cast<size_t>(s.first) + 1];
+      // Its columns, then the rows below them: those of its last column (the etree nests
+      // every earlier column's pattern in it).
+      const int last = s.first + s.width - 1;
+      for (int c = s.first; c <= last; ++c) rows_.push_back(c);
+      const int p0 = sym.Lp[static_cast<size_t>(last)], p1 = sym.Lp[static_cast<size_t>(last) + 1];
       rows_.insert(rows_.end(), sym.Li.begin() + p0, sym.Li.begin() + p1);
+      if (static_cast<int>(rows_.size()) - s.rows != s.nrows) throw std::logic_error("supernodal solver: inconsistent supernode rows");
       for (int c = 0; c < s.width; ++c) sup_of[static_cast<size_t>(s.first + c)] = static_cast<int>(k);
     }
     Lx_.assign(static_cast<size_t>(offset), 0.0);
@@ -352,11 +387,12 @@ class SupernodalSolver final : public SymmetricSolver {
 
 }  // namespace
 
-// Measured (callgrind, instructions per step): the car, 70 columns in 7 supernodes (10
-// wide on average), 565 k with the simplicial kernel against 439 k; the 1/10 car, 42 in 12
-// (3.5), 354 k against 367 k; the N = 40 four-bar, 83 in 41 (2.0), simplicial by far.
-// Each supernode and each update costs a few calls whatever its size: the blocks pay
-// once they average 6 columns or more.
+// Measured (callgrind, instructions per step): the car, 70 columns in 5 supernodes (14
+// wide on average), 545 k with the simplicial kernel against 406 k; the 1/10 car, 42 in 6
+// (7), 305 k against 299 k (with fundamental supernodes only, 12 of 3.5 on average: 354 k
+// against 367 k); the N = 40 four-bar, 83 in 41 (2.0), simplicial by far. Each supernode
+// and each update costs a few calls whatever its size: the blocks pay once they average
+// 6 columns or more.
 bool supernodal_pays(const SparseSymbolic& sym) {
   const std::vector<Supernode> sn = find_supernodes(sym);
   return sym.n >= 6 * static_cast<int>(sn.size());
