@@ -214,14 +214,23 @@ System::Block System::make_block(const std::vector<int>& dofs) const {
   return b;
 }
 
-// values[entry(a, c)] += scale * sym(B)(a, c): each off-diagonal pair is visited twice.
-void System::scatter(const Block& b, const double* B, double scale, double* values) const {
+// values[entry(a, c)] += scale * sym(B)(a, c) + scale2 * sym(B2)(a, c) (B2 optional), over
+// the block's upper triangle: (a, c) and (c, a) land in one entry.
+void System::scatter(const Block& b, const double* B, double scale, double* values, const double* B2,
+                     double scale2) const {
   const int k = static_cast<int>(b.dofs->size());
-  for (int a = 0; a < k; ++a)
-    for (int c = 0; c < k; ++c) {
-      const double w = a == c ? scale : 0.5 * scale;
-      values[b.slot[static_cast<size_t>(a * k + c)]] += w * B[a * k + c];
+  const double h = 0.5 * scale, h2 = 0.5 * scale2;
+  for (int a = 0; a < k; ++a) {
+    const int* slot = b.slot.data() + static_cast<size_t>(a) * k;
+    const double* ra = B + a * k;
+    values[slot[a]] += scale * ra[a] + (B2 ? scale2 * B2[a * k + a] : 0.0);
+    if (B2) {
+      const double* r2 = B2 + a * k;
+      for (int c = a + 1; c < k; ++c) values[slot[c]] += h * (ra[c] + B[c * k + a]) + h2 * (r2[c] + B2[c * k + a]);
+    } else {
+      for (int c = a + 1; c < k; ++c) values[slot[c]] += h * (ra[c] + B[c * k + a]);
     }
+  }
 }
 
 void System::eval_constraints(const EvalContext& x, bool jacobian) {
@@ -390,8 +399,14 @@ void System::assemble(double cm, double cc, double ck, double cj, const double* 
     for (int i : inertial_) scatter(force_blocks_[static_cast<size_t>(i)], Mi_.data() + force_offset_[static_cast<size_t>(i)], cm, values);
   for (int fi : tangent_forces_) {
     const size_t i = static_cast<size_t>(fi);
-    if (ck != 0.0) scatter(force_blocks_[i], K_.data() + force_offset_[i], ck, values);
-    if (cc != 0.0) scatter(force_blocks_[i], C_.data() + force_offset_[i], cc, values);
+    const double* K = K_.data() + force_offset_[i];
+    const double* C = C_.data() + force_offset_[i];
+    if (ck != 0.0 && cc != 0.0)
+      scatter(force_blocks_[i], K, ck, values, C, cc);
+    else if (ck != 0.0)
+      scatter(force_blocks_[i], K, ck, values);
+    else if (cc != 0.0)
+      scatter(force_blocks_[i], C, cc, values);
   }
 }
 

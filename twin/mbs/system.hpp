@@ -75,7 +75,8 @@ class System {
   };
   void build_pattern(LinearSolverKind kind, int dense_below);
   Block make_block(const std::vector<int>& dofs) const;
-  void scatter(const Block& b, const double* B, double scale, double* values) const;
+  void scatter(const Block& b, const double* B, double scale, double* values, const double* B2 = nullptr,
+               double scale2 = 0.0) const;
 
   const Model& m_;
   // Per constraint, what the products need without virtual calls: first row in Phi,
