@@ -62,19 +62,22 @@ struct Update {
 #else
 #define TWIN_SIMD_CLONES
 #endif
+// The kernels are inlined into the cloned factorization and solve (each clone compiles
+// them for its target), not called through the loader's dispatch one by one.
+#define TWIN_KERNEL [[gnu::always_inline]] inline
 
 // The helpers pass four-lane vectors by value; they are internal and inlined, so GCC's
 // note that such an ABI differs with and without AVX does not concern them.
 #pragma GCC diagnostic ignored "-Wpsabi"
 using v4d = double __attribute__((vector_size(32)));
-inline v4d load4(const double* p) {
+[[gnu::always_inline]] inline v4d load4(const double* p) {
   v4d v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void store4(double* p, v4d v) { std::memcpy(p, &v, sizeof v); }
-inline v4d splat(double x) { return v4d{x, x, x, x}; }
-inline double sum(v4d v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+[[gnu::always_inline]] inline void store4(double* p, v4d v) { std::memcpy(p, &v, sizeof v); }
+[[gnu::always_inline]] inline v4d splat(double x) { return v4d{x, x, x, x}; }
+[[gnu::always_inline]] inline double sum(v4d v) { return (v[0] + v[1]) + (v[2] + v[3]); }
 
 // The kernels run over whole vectors of four: up to kSlack entries past n are read and
 // written. Every block of L has kSlack zero rows below its last (they stay zero: each
@@ -82,7 +85,7 @@ inline double sum(v4d v) { return (v[0] + v[1]) + (v[2] + v[3]); }
 constexpr int kSlack = 3;
 
 // y[0:n] -= A x: A column-major (column k at A + k lda), x[k] at x + k incx.
-TWIN_SIMD_CLONES
+TWIN_KERNEL
 void gemv_sub(int n, int K, const double* __restrict A, int lda, const double* __restrict x, int incx,
               double* __restrict y) {
   int k = 0;
@@ -103,7 +106,7 @@ void gemv_sub(int n, int K, const double* __restrict A, int lda, const double* _
 
 // y[c] -= A(:, c) . x for c < C: A column-major (n rows used, column c at A + c lda); the
 // slack entries of x must be finite (they meet the zero rows of A).
-TWIN_SIMD_CLONES
+TWIN_KERNEL
 void gemv_t_sub(int n, int C, const double* __restrict A, int lda, const double* __restrict x, double* __restrict y) {
   int c = 0;
   for (; c + 2 <= C; c += 2) {
@@ -127,7 +130,7 @@ void gemv_t_sub(int n, int C, const double* __restrict A, int lda, const double*
 }
 
 // y[0:n] *= a
-TWIN_SIMD_CLONES
+TWIN_KERNEL
 void scale(int n, double a, double* y) {
   const v4d b = splat(a);
   for (int i = 0; i < n; i += 4) store4(y + i, load4(y + i) * b);
@@ -191,198 +194,217 @@ std::vector<Supernode> find_supernodes(const SparseSymbolic& sym) {
   return out;
 }
 
+// A supernodal factor's plan (from the constructor) and storage.
+struct Factor {
+  int n = 0;
+  std::vector<int> perm;        // perm[k]: the caller's coordinate at permuted position k
+  std::vector<Supernode> sn;
+  std::vector<Update> updates;  // grouped by the supernode they go to
+  std::vector<int> rows;        // the supernodes' row lists, one after the other
+  std::vector<int> rel;         // the updates' row positions in their target supernode
+  std::vector<int> map;         // caller value slot -> entry of lx
+  std::vector<int> diag;        // entry of lx of L(j, j)
+  std::vector<double> values;   // the caller's matrix entries
+  std::vector<double> lx;       // the blocks of L
+  std::vector<double> inv_diag;  // 1 / L(j, j)
+  std::vector<double> y, z, scratch;  // solve: permuted vector, one supernode's rows; update column
+};
+
+TWIN_SIMD_CLONES
+bool factorize_blocks(Factor& f, int* failed) {
+  double* L = f.lx.data();
+  std::fill(f.lx.begin(), f.lx.end(), 0.0);
+  for (size_t t = 0; t < f.map.size(); ++t) L[f.map[t]] = f.values[t];
+  double max_diag = 0.0;
+  for (int p : f.diag) max_diag = std::max(max_diag, std::abs(L[p]));
+  const double tiny = 1e-14 * std::max(max_diag, 1e-300);
+  for (const Supernode& s : f.sn) {
+    double* Ls = L + s.offset;
+    const int m = s.nrows, ld = s.ld;
+    for (int k = s.updates_begin; k < s.updates_end; ++k) {
+      const Update& u = f.updates[static_cast<size_t>(k)];
+      const Supernode& d = f.sn[static_cast<size_t>(u.d)];
+      const int nr = d.nrows - u.r0;
+      const double* B = L + d.offset + u.r0;  // d's rows from r0 on, column k at B + k d.ld
+      const int* rows = f.rows.data() + d.rows + u.r0;
+      const int* rel = f.rel.data() + u.rel;
+      for (int c = 0; c < u.nc; ++c) {  // column rows[c] of s: rows c .. nr - 1 of B B(c, :)^T
+        double* col = Ls + static_cast<ptrdiff_t>(rows[c] - s.first) * ld;
+        double* t = f.scratch.data();
+        std::fill_n(t, nr - c, 0.0);
+        gemv_sub(nr - c, d.width, B + c, d.ld, B + c, d.ld, t);
+        for (int r = c; r < nr; ++r) col[rel[r]] += t[r - c];
+      }
+    }
+    for (int j = 0; j < s.width; ++j) {  // left-looking inside the block
+      double* cj = Ls + static_cast<ptrdiff_t>(j) * ld + j;
+      gemv_sub(m - j, j, Ls + j, ld, Ls + j, ld, cj);
+      const double dj = cj[0];
+      if (!(dj > tiny)) {
+        if (failed) *failed = f.perm[static_cast<size_t>(s.first + j)];
+        return false;
+      }
+      const double ljj = std::sqrt(dj), inv = 1.0 / ljj;
+      cj[0] = ljj;
+      f.inv_diag[static_cast<size_t>(s.first + j)] = inv;
+      scale(m - j - 1, inv, cj + 1);
+    }
+  }
+  return true;
+}
+
+TWIN_SIMD_CLONES
+void solve_blocks(Factor& f, const double* b, double* x) {
+  const double* L = f.lx.data();
+  const int* perm = f.perm.data();
+  double* y = f.y.data();
+  for (int k = 0; k < f.n; ++k) y[k] = b[perm[k]];
+  double* z = f.z.data();  // one supernode's rows: its own columns, then those below
+  for (const Supernode& s : f.sn) {  // L y = b
+    const double* Ls = L + s.offset;
+    const int m = s.nrows, w = s.width, ld = s.ld;
+    std::copy_n(y + s.first, w, z);
+    std::fill_n(z + w, ld - w, 0.0);
+    for (int j0 = 0; j0 < w; j0 += kSolveBlock) {
+      const int j1 = std::min(w, j0 + kSolveBlock);
+      const double* inv = f.inv_diag.data() + s.first;
+      if (j1 - j0 == 4) {  // the whole triangle, unrolled
+        const double* c0 = Ls + static_cast<ptrdiff_t>(j0) * ld + j0;
+        const double *c1 = c0 + ld, *c2 = c1 + ld;
+        const double z0 = z[j0] * inv[j0];
+        const double z1 = (z[j0 + 1] - c0[1] * z0) * inv[j0 + 1];
+        const double z2 = (z[j0 + 2] - c0[2] * z0 - c1[2] * z1) * inv[j0 + 2];
+        const double z3 = (z[j0 + 3] - c0[3] * z0 - c1[3] * z1 - c2[3] * z2) * inv[j0 + 3];
+        z[j0] = z0, z[j0 + 1] = z1, z[j0 + 2] = z2, z[j0 + 3] = z3;
+      } else {
+        for (int j = j0; j < j1; ++j) {
+          const double* cj = Ls + static_cast<ptrdiff_t>(j) * ld;
+          z[j] *= inv[j];
+          for (int i = j + 1; i < j1; ++i) z[i] -= cj[i] * z[j];
+        }
+      }
+      gemv_sub(m - j1, j1 - j0, Ls + static_cast<ptrdiff_t>(j0) * ld + j1, ld, z + j0, 1, z + j1);
+    }
+    std::copy_n(z, w, y + s.first);
+    const int* rows = f.rows.data() + s.rows;
+    for (int r = w; r < m; ++r) y[rows[r]] += z[r];
+  }
+  for (auto s = f.sn.rbegin(); s != f.sn.rend(); ++s) {  // L^T x = y
+    const double* Ls = L + s->offset;
+    const int m = s->nrows, w = s->width, ld = s->ld;
+    const int* rows = f.rows.data() + s->rows;
+    std::copy_n(y + s->first, w, z);
+    for (int r = w; r < m; ++r) z[r] = y[rows[r]];
+    std::fill_n(z + m, kSlack, 0.0);
+    for (int j1 = w; j1 > 0; j1 -= kSolveBlock) {
+      const int j0 = std::max(0, j1 - kSolveBlock);
+      gemv_t_sub(m - j1, j1 - j0, Ls + static_cast<ptrdiff_t>(j0) * ld + j1, ld, z + j1, z + j0);
+      const double* inv = f.inv_diag.data() + s->first;
+      if (j1 - j0 == 4) {  // the whole triangle, unrolled
+        const double* c0 = Ls + static_cast<ptrdiff_t>(j0) * ld + j0;
+        const double *c1 = c0 + ld, *c2 = c1 + ld;
+        const double z3 = z[j0 + 3] * inv[j0 + 3];
+        const double z2 = (z[j0 + 2] - c2[3] * z3) * inv[j0 + 2];
+        const double z1 = (z[j0 + 1] - c1[2] * z2 - c1[3] * z3) * inv[j0 + 1];
+        const double z0 = (z[j0] - c0[1] * z1 - c0[2] * z2 - c0[3] * z3) * inv[j0];
+        z[j0] = z0, z[j0 + 1] = z1, z[j0 + 2] = z2, z[j0 + 3] = z3;
+      } else {
+        for (int j = j1 - 1; j >= j0; --j) {
+          const double* cj = Ls + static_cast<ptrdiff_t>(j) * ld;
+          double v = z[j];
+          for (int i = j + 1; i < j1; ++i) v -= cj[i] * z[i];
+          z[j] = v * inv[j];
+        }
+      }
+    }
+    std::copy_n(z, w, y + s->first);
+  }
+  for (int k = 0; k < f.n; ++k) x[perm[k]] = y[k];
+}
+
+
 class SupernodalSolver final : public SymmetricSolver {
  public:
-  explicit SupernodalSolver(SparseSymbolic sym) : n_(sym.n), perm_(std::move(sym.perm)) {
-    sn_ = find_supernodes(sym);
-    std::vector<int> sup_of(static_cast<size_t>(n_));
+  explicit SupernodalSolver(SparseSymbolic sym) {
+    f_.n = sym.n;
+    f_.perm = std::move(sym.perm);
+    f_.sn = find_supernodes(sym);
+    std::vector<int> sup_of(static_cast<size_t>(f_.n));
     int offset = 0;
-    for (size_t k = 0; k < sn_.size(); ++k) {
-      Supernode& s = sn_[k];
+    for (size_t k = 0; k < f_.sn.size(); ++k) {
+      Supernode& s = f_.sn[k];
       s.offset = offset;
       s.ld = s.nrows + kSlack;
       offset += s.ld * s.width;
-      s.rows = static_cast<int>(rows_.size());
+      s.rows = static_cast<int>(f_.rows.size());
       // Its columns, then the rows below them: those of its last column (the etree nests
       // every earlier column's pattern in it).
       const int last = s.first + s.width - 1;
-      for (int c = s.first; c <= last; ++c) rows_.push_back(c);
+      for (int c = s.first; c <= last; ++c) f_.rows.push_back(c);
       const int p0 = sym.Lp[static_cast<size_t>(last)], p1 = sym.Lp[static_cast<size_t>(last) + 1];
-      rows_.insert(rows_.end(), sym.Li.begin() + p0, sym.Li.begin() + p1);
-      if (static_cast<int>(rows_.size()) - s.rows != s.nrows) throw std::logic_error("supernodal solver: inconsistent supernode rows");
+      f_.rows.insert(f_.rows.end(), sym.Li.begin() + p0, sym.Li.begin() + p1);
+      if (static_cast<int>(f_.rows.size()) - s.rows != s.nrows) throw std::logic_error("supernodal solver: inconsistent supernode rows");
       for (int c = 0; c < s.width; ++c) sup_of[static_cast<size_t>(s.first + c)] = static_cast<int>(k);
     }
-    Lx_.assign(static_cast<size_t>(offset), 0.0);
+    f_.lx.assign(static_cast<size_t>(offset), 0.0);
     auto position = [&](const Supernode& s, int row) {  // of a row in s's row list
-      const int* b = rows_.data() + s.rows;
+      const int* b = f_.rows.data() + s.rows;
       const int* p = std::lower_bound(b, b + s.nrows, row);
       if (p == b + s.nrows || *p != row) throw std::logic_error("supernodal solver: row outside its supernode's pattern");
       return static_cast<int>(p - b);
     };
     // Updates, grouped by the supernode they go to (in order of d within a group).
-    std::vector<std::vector<Update>> to(sn_.size());
+    std::vector<std::vector<Update>> to(f_.sn.size());
     size_t max_rows = 0;
-    for (size_t k = 0; k < sn_.size(); ++k) {
-      const Supernode& d = sn_[k];
+    for (size_t k = 0; k < f_.sn.size(); ++k) {
+      const Supernode& d = f_.sn[k];
       max_rows = std::max(max_rows, static_cast<size_t>(d.ld));
-      const int* rows = rows_.data() + d.rows;
+      const int* rows = f_.rows.data() + d.rows;
       for (int r = d.width; r < d.nrows;) {
-        const Supernode& s = sn_[static_cast<size_t>(sup_of[static_cast<size_t>(rows[r])])];
+        const Supernode& s = f_.sn[static_cast<size_t>(sup_of[static_cast<size_t>(rows[r])])];
         int q = r;
         while (q < d.nrows && rows[q] < s.first + s.width) ++q;
         Update u;
         u.d = static_cast<int>(k);
         u.r0 = r;
         u.nc = q - r;
-        u.rel = static_cast<int>(rel_.size());
-        for (int i = r; i < d.nrows; ++i) rel_.push_back(position(s, rows[i]));
+        u.rel = static_cast<int>(f_.rel.size());
+        for (int i = r; i < d.nrows; ++i) f_.rel.push_back(position(s, rows[i]));
         to[static_cast<size_t>(sup_of[static_cast<size_t>(rows[r])])].push_back(u);
         r = q;
       }
     }
-    for (size_t k = 0; k < sn_.size(); ++k) {
-      sn_[k].updates_begin = static_cast<int>(updates_.size());
-      updates_.insert(updates_.end(), to[k].begin(), to[k].end());
-      sn_[k].updates_end = static_cast<int>(updates_.size());
+    for (size_t k = 0; k < f_.sn.size(); ++k) {
+      f_.sn[k].updates_begin = static_cast<int>(f_.updates.size());
+      f_.updates.insert(f_.updates.end(), to[k].begin(), to[k].end());
+      f_.sn[k].updates_end = static_cast<int>(f_.updates.size());
     }
     // Where each matrix entry goes: A(i, k), i <= k, is the block entry (row k, column i).
     std::vector<int> at(sym.Ai.size());
-    for (int k = 0; k < n_; ++k)
+    for (int k = 0; k < f_.n; ++k)
       for (int a = sym.Ap[static_cast<size_t>(k)]; a < sym.Ap[static_cast<size_t>(k) + 1]; ++a) {
         const int i = sym.Ai[static_cast<size_t>(a)];
-        const Supernode& s = sn_[static_cast<size_t>(sup_of[static_cast<size_t>(i)])];
+        const Supernode& s = f_.sn[static_cast<size_t>(sup_of[static_cast<size_t>(i)])];
         at[static_cast<size_t>(a)] = s.offset + (i - s.first) * s.ld + position(s, k);
       }
-    map_.resize(sym.to_perm.size());
-    for (size_t t = 0; t < map_.size(); ++t) map_[t] = at[static_cast<size_t>(sym.to_perm[t])];
-    for (const Supernode& s : sn_)
-      for (int c = 0; c < s.width; ++c) diag_.push_back(s.offset + c * s.ld + c);
-    values_.assign(map_.size(), 0.0);
-    c_.assign(max_rows, 0.0);
-    y_.assign(static_cast<size_t>(n_), 0.0);
-    inv_diag_.assign(static_cast<size_t>(n_), 0.0);
-    t_.assign(max_rows, 0.0);
+    f_.map.resize(sym.to_perm.size());
+    for (size_t t = 0; t < f_.map.size(); ++t) f_.map[t] = at[static_cast<size_t>(sym.to_perm[t])];
+    for (const Supernode& s : f_.sn)
+      for (int c = 0; c < s.width; ++c) f_.diag.push_back(s.offset + c * s.ld + c);
+    f_.values.assign(f_.map.size(), 0.0);
+    f_.scratch.assign(max_rows, 0.0);
+    f_.y.assign(static_cast<size_t>(f_.n), 0.0);
+    f_.inv_diag.assign(static_cast<size_t>(f_.n), 0.0);
+    f_.z.assign(max_rows, 0.0);
   }
-  double* values() override { return values_.data(); }
+  double* values() override { return f_.values.data(); }
   std::string name() const override { return "sparse"; }
 
-  bool factorize(int* failed) override {
-    double* L = Lx_.data();
-    std::fill(Lx_.begin(), Lx_.end(), 0.0);
-    for (size_t t = 0; t < map_.size(); ++t) L[map_[t]] = values_[t];
-    double max_diag = 0.0;
-    for (int p : diag_) max_diag = std::max(max_diag, std::abs(L[p]));
-    const double tiny = 1e-14 * std::max(max_diag, 1e-300);
-    for (const Supernode& s : sn_) {
-      double* Ls = L + s.offset;
-      const int m = s.nrows, ld = s.ld;
-      for (int k = s.updates_begin; k < s.updates_end; ++k) {
-        const Update& u = updates_[static_cast<size_t>(k)];
-        const Supernode& d = sn_[static_cast<size_t>(u.d)];
-        const int nr = d.nrows - u.r0;
-        const double* B = L + d.offset + u.r0;  // d's rows from r0 on, column k at B + k d.ld
-        const int* rows = rows_.data() + d.rows + u.r0;
-        const int* rel = rel_.data() + u.rel;
-        for (int c = 0; c < u.nc; ++c) {  // column rows[c] of s: rows c .. nr - 1 of B B(c, :)^T
-          double* col = Ls + static_cast<ptrdiff_t>(rows[c] - s.first) * ld;
-          double* t = c_.data();
-          std::fill_n(t, nr - c, 0.0);
-          gemv_sub(nr - c, d.width, B + c, d.ld, B + c, d.ld, t);
-          for (int r = c; r < nr; ++r) col[rel[r]] += t[r - c];
-        }
-      }
-      for (int j = 0; j < s.width; ++j) {  // left-looking inside the block
-        double* cj = Ls + static_cast<ptrdiff_t>(j) * ld + j;
-        gemv_sub(m - j, j, Ls + j, ld, Ls + j, ld, cj);
-        const double dj = cj[0];
-        if (!(dj > tiny)) {
-          if (failed) *failed = perm_[static_cast<size_t>(s.first + j)];
-          return false;
-        }
-        const double ljj = std::sqrt(dj), inv = 1.0 / ljj;
-        cj[0] = ljj;
-        inv_diag_[static_cast<size_t>(s.first + j)] = inv;
-        scale(m - j - 1, inv, cj + 1);
-      }
-    }
-    return true;
-  }
-
-  void solve(const double* b, double* x) override {
-    const double* L = Lx_.data();
-    const int* perm = perm_.data();
-    double* y = y_.data();
-    for (int k = 0; k < n_; ++k) y[k] = b[perm[k]];
-    double* z = t_.data();  // one supernode's rows: its own columns, then those below
-    for (const Supernode& s : sn_) {  // L y = b
-      const double* Ls = L + s.offset;
-      const int m = s.nrows, w = s.width, ld = s.ld;
-      std::copy_n(y + s.first, w, z);
-      std::fill_n(z + w, ld - w, 0.0);
-      for (int j0 = 0; j0 < w; j0 += kSolveBlock) {
-        const int j1 = std::min(w, j0 + kSolveBlock);
-        const double* inv = inv_diag_.data() + s.first;
-        if (j1 - j0 == 4) {  // the whole triangle, unrolled
-          const double* c0 = Ls + static_cast<ptrdiff_t>(j0) * ld + j0;
-          const double *c1 = c0 + ld, *c2 = c1 + ld;
-          const double z0 = z[j0] * inv[j0];
-          const double z1 = (z[j0 + 1] - c0[1] * z0) * inv[j0 + 1];
-          const double z2 = (z[j0 + 2] - c0[2] * z0 - c1[2] * z1) * inv[j0 + 2];
-          const double z3 = (z[j0 + 3] - c0[3] * z0 - c1[3] * z1 - c2[3] * z2) * inv[j0 + 3];
-          z[j0] = z0, z[j0 + 1] = z1, z[j0 + 2] = z2, z[j0 + 3] = z3;
-        } else {
-          for (int j = j0; j < j1; ++j) {
-            const double* cj = Ls + static_cast<ptrdiff_t>(j) * ld;
-            z[j] *= inv[j];
-            for (int i = j + 1; i < j1; ++i) z[i] -= cj[i] * z[j];
-          }
-        }
-        gemv_sub(m - j1, j1 - j0, Ls + static_cast<ptrdiff_t>(j0) * ld + j1, ld, z + j0, 1, z + j1);
-      }
-      std::copy_n(z, w, y + s.first);
-      const int* rows = rows_.data() + s.rows;
-      for (int r = w; r < m; ++r) y[rows[r]] += z[r];
-    }
-    for (auto s = sn_.rbegin(); s != sn_.rend(); ++s) {  // L^T x = y
-      const double* Ls = L + s->offset;
-      const int m = s->nrows, w = s->width, ld = s->ld;
-      const int* rows = rows_.data() + s->rows;
-      std::copy_n(y + s->first, w, z);
-      for (int r = w; r < m; ++r) z[r] = y[rows[r]];
-      std::fill_n(z + m, kSlack, 0.0);
-      for (int j1 = w; j1 > 0; j1 -= kSolveBlock) {
-        const int j0 = std::max(0, j1 - kSolveBlock);
-        gemv_t_sub(m - j1, j1 - j0, Ls + static_cast<ptrdiff_t>(j0) * ld + j1, ld, z + j1, z + j0);
-        const double* inv = inv_diag_.data() + s->first;
-        if (j1 - j0 == 4) {  // the whole triangle, unrolled
-          const double* c0 = Ls + static_cast<ptrdiff_t>(j0) * ld + j0;
-          const double *c1 = c0 + ld, *c2 = c1 + ld;
-          const double z3 = z[j0 + 3] * inv[j0 + 3];
-          const double z2 = (z[j0 + 2] - c2[3] * z3) * inv[j0 + 2];
-          const double z1 = (z[j0 + 1] - c1[2] * z2 - c1[3] * z3) * inv[j0 + 1];
-          const double z0 = (z[j0] - c0[1] * z1 - c0[2] * z2 - c0[3] * z3) * inv[j0];
-          z[j0] = z0, z[j0 + 1] = z1, z[j0 + 2] = z2, z[j0 + 3] = z3;
-        } else {
-          for (int j = j1 - 1; j >= j0; --j) {
-            const double* cj = Ls + static_cast<ptrdiff_t>(j) * ld;
-            double v = z[j];
-            for (int i = j + 1; i < j1; ++i) v -= cj[i] * z[i];
-            z[j] = v * inv[j];
-          }
-        }
-      }
-      std::copy_n(z, w, y + s->first);
-    }
-    for (int k = 0; k < n_; ++k) x[perm[k]] = y[k];
-  }
+  bool factorize(int* failed) override { return factorize_blocks(f_, failed); }
+  void solve(const double* b, double* x) override { solve_blocks(f_, b, x); }
 
  private:
-  int n_;
-  std::vector<int> perm_;
-  std::vector<Supernode> sn_;
-  std::vector<Update> updates_;
-  std::vector<int> rows_, rel_, map_, diag_;
-  std::vector<double> values_, Lx_, c_, y_, inv_diag_, t_;  // inv_diag_: 1 / L(j, j) by column
+  Factor f_;
 };
 
 }  // namespace
