@@ -1,5 +1,7 @@
 #include "twin/mbs/system.hpp"
 
+#include "twin/mbs/dense_kernels.hpp"
+
 #include <sstream>
 #include <stdexcept>
 
@@ -42,74 +44,68 @@ System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   C_.assign(static_cast<size_t>(koff), 0.0);
   Mi_.assign(static_cast<size_t>(koff), 0.0);
   Qf_.assign(static_cast<size_t>(qoff), 0.0);
-  {
-    std::vector<std::map<int, double>> rows(static_cast<size_t>(m.nq));
-    for (const auto& b : m.mass)
-      for (size_t a = 0; a < b.dofs.size(); ++a)
-        for (size_t c = 0; c < b.dofs.size(); ++c)
-          rows[static_cast<size_t>(b.dofs[a])][b.dofs[c]] += b.M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c));
-    mass_rowptr_.push_back(0);
-    for (const auto& r : rows) {
-      for (const auto& [c, v] : r) {
-        mass_col_.push_back(c);
-        mass_val_.push_back(v);
-      }
-      mass_rowptr_.push_back(static_cast<int>(mass_col_.size()));
-    }
-  }
   build_pattern(kind, dense_below);
   build_tangent_pattern();
 }
 
 void System::build_tangent_pattern() {
-  const int n = m_.nq;
-  std::vector<std::set<int>> rows(static_cast<size_t>(n));
-  auto add = [&](const std::vector<int>& dofs) {
-    for (int a : dofs)
-      for (int c : dofs) rows[static_cast<size_t>(a)].insert(c);
-  };
-  for (const auto& b : m_.mass) add(b.dofs);
-  for (const auto& f : m_.forces) add(f->dofs());
-  w_rowptr_.assign(1, 0);
-  w_col_.clear();
-  for (const auto& r : rows) {
-    w_col_.insert(w_col_.end(), r.begin(), r.end());
-    w_rowptr_.push_back(static_cast<int>(w_col_.size()));
+  // Mass blocks over the same coordinates (a knuckle and the rotor lumped into it) sum.
+  std::map<std::vector<int>, Eigen::MatrixXd> mass;
+  for (const auto& b : m_.mass) {
+    auto [it, fresh] = mass.try_emplace(b.dofs, b.M);
+    if (!fresh) it->second += b.M;
   }
-  const auto slot = [&](int i, int j) {
-    const auto first = w_col_.begin() + w_rowptr_[static_cast<size_t>(i)];
-    const auto last = w_col_.begin() + w_rowptr_[static_cast<size_t>(i) + 1];
-    return static_cast<int>(std::lower_bound(first, last, j) - w_col_.begin());
+  int offset = 0;
+  size_t max_k = 0;
+  auto add_block = [&](const int* dofs, int k, int force) {
+    DenseBlock d{dofs, k, k + kernels::kSlack, offset, force};
+    offset += d.ld * k;
+    max_k = std::max(max_k, static_cast<size_t>(k));
+    w_blocks_.push_back(d);
   };
-  w_mass_.assign(w_col_.size(), 0.0);
-  for (const auto& b : m_.mass)
-    for (size_t a = 0; a < b.dofs.size(); ++a)
-      for (size_t c = 0; c < b.dofs.size(); ++c)
-        w_mass_[static_cast<size_t>(slot(b.dofs[a], b.dofs[c]))] += b.M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c));
-  w_slot_.assign(K_.size(), 0);
-  for (size_t i = 0; i < m_.forces.size(); ++i) {
-    const auto& dofs = m_.forces[i]->dofs();
-    const size_t k = dofs.size();
-    for (size_t a = 0; a < k; ++a)
-      for (size_t c = 0; c < k; ++c) w_slot_[static_cast<size_t>(force_offset_[i]) + a * k + c] = slot(dofs[a], dofs[c]);
+  w_mass_dofs_.reserve(mass.size());
+  for (const auto& [dofs, M] : mass) {
+    w_mass_dofs_.push_back(dofs);
+    add_block(w_mass_dofs_.back().data(), static_cast<int>(dofs.size()), -1);
   }
-  w_val_ = w_mass_;
+  w_mass_blocks_ = w_blocks_.size();
+  for (int i : tangent_forces_) add_block(m_.forces[static_cast<size_t>(i)]->dofs().data(), m_.forces[static_cast<size_t>(i)]->cols(), i);
+  for (int i : inertial_)
+    if (std::find(tangent_forces_.begin(), tangent_forces_.end(), i) == tangent_forces_.end())
+      add_block(m_.forces[static_cast<size_t>(i)]->dofs().data(), m_.forces[static_cast<size_t>(i)]->cols(), i);
+  w_block_val_.assign(static_cast<size_t>(offset), 0.0);
+  size_t b = 0;
+  for (const auto& [dofs, M] : mass) {  // symmetric part, column-major
+    const DenseBlock& d = w_blocks_[b++];
+    for (int c = 0; c < d.k; ++c)
+      for (int a = 0; a < d.k; ++a) w_block_val_[static_cast<size_t>(d.offset + c * d.ld + a)] = 0.5 * (M(a, c) + M(c, a));
+  }
+  w_x_.assign(max_k + kernels::kSlack, 0.0);
+  w_y_.assign(max_k + kernels::kSlack, 0.0);
 }
 
 void System::build_tangent(double cc, double ck) const {
-  std::copy(w_mass_.begin(), w_mass_.end(), w_val_.begin());
-  // The symmetric part of each block, as the assembly takes it.
-  const auto add = [&](size_t i, const double* B, double scale) {
-    const size_t k = m_.forces[i]->dofs().size(), off = static_cast<size_t>(force_offset_[i]);
-    for (size_t a = 0; a < k; ++a)
-      for (size_t c = 0; c < k; ++c) w_val_[static_cast<size_t>(w_slot_[off + a * k + c])] += 0.5 * scale * (B[a * k + c] + B[c * k + a]);
-  };
-  for (int fi : tangent_forces_) {
-    const size_t i = static_cast<size_t>(fi);
-    if (cc != 0.0) add(i, C_.data() + force_offset_[i], cc);
-    if (ck != 0.0) add(i, K_.data() + force_offset_[i], ck);
+  // The symmetric part of each block, as the assembly takes it: one triangle, mirrored.
+  for (size_t b = w_mass_blocks_; b < w_blocks_.size(); ++b) {
+    const DenseBlock& d = w_blocks_[b];
+    const size_t i = static_cast<size_t>(d.force), off = static_cast<size_t>(force_offset_[i]);
+    const bool tangent = m_.forces[i]->has_tangents(), inertial = m_.forces[i]->inertial();
+    const double* K = K_.data() + off;
+    const double* C = C_.data() + off;
+    const double* Mi = Mi_.data() + off;
+    double* W = w_block_val_.data() + d.offset;
+    const int k = d.k, ld = d.ld;
+    const double hc = 0.5 * cc, hk = 0.5 * ck;
+    for (int c = 0; c < k; ++c)
+      for (int a = 0; a <= c; ++a) {
+        const int ac = a * k + c, ca = c * k + a;
+        double v = 0.0;
+        if (tangent) v = hc * (C[ac] + C[ca]) + hk * (K[ac] + K[ca]);
+        if (inertial) v += 0.5 * (Mi[ac] + Mi[ca]);
+        W[c * ld + a] = v;
+        W[a * ld + c] = v;
+      }
   }
-  for (int fi : inertial_) add(static_cast<size_t>(fi), Mi_.data() + force_offset_[static_cast<size_t>(fi)], 1.0);
   w_cc_ = cc;
   w_ck_ = ck;
   w_valid_ = true;
@@ -327,29 +323,31 @@ void System::jac_transpose_add(const double* w, double* out) const {
   for (size_t k = 0; k < n; ++k) out[dof[k]] += J[k] * w[row[k]];
 }
 
-void System::mass_add(const double* v, double* out) const {
-  // M in compressed rows, summed over the blocks once (constructor).
-  const int n = m_.nq;
-  for (int i = 0; i < n; ++i) {
-    double s = 0.0;
-    for (int k = mass_rowptr_[static_cast<size_t>(i)]; k < mass_rowptr_[static_cast<size_t>(i) + 1]; ++k)
-      s += mass_val_[static_cast<size_t>(k)] * v[mass_col_[static_cast<size_t>(k)]];
-    out[i] += s;
+namespace {
+
+// out += B v over dense blocks: gather the block's coordinates, multiply, scatter.
+TWIN_SIMD_CLONES
+void block_products(const DenseBlock* blocks, size_t count, const double* vals, const double* v,
+                    double* out, double* x, double* y) {
+  for (size_t b = 0; b < count; ++b) {
+    const DenseBlock& d = blocks[b];
+    const int k = d.k;
+    for (int a = 0; a < k; ++a) x[a] = v[d.dofs[a]];
+    std::fill_n(y, k + kernels::kSlack, 0.0);
+    kernels::gemv_sub(k, k, vals + d.offset, d.ld, x, 1, y);  // y = -B x
+    for (int a = 0; a < k; ++a) out[d.dofs[a]] -= y[a];
   }
+}
+
+}  // namespace
+
+void System::mass_add(const double* v, double* out) const {
+  block_products(w_blocks_.data(), w_mass_blocks_, w_block_val_.data(), v, out, w_x_.data(), w_y_.data());
 }
 
 void System::tangent_add(double cc, double ck, const double* v, double* out) const {
   if (!w_valid_ || cc != w_cc_ || ck != w_ck_) build_tangent(cc, ck);
-  const int n = m_.nq;
-  const int* rp = w_rowptr_.data();
-  const int* col = w_col_.data();
-  const double* val = w_val_.data();
-  for (int i = 0; i < n; ++i) {
-    double s = 0.0;
-    TWIN_UNROLL4
-    for (int k = rp[i]; k < rp[i + 1]; ++k) s += val[k] * v[col[k]];
-    out[i] += s;
-  }
+  block_products(w_blocks_.data(), w_blocks_.size(), w_block_val_.data(), v, out, w_x_.data(), w_y_.data());
 }
 
 Eigen::VectorXd System::row_norms_squared() const {

@@ -18,6 +18,14 @@
 
 namespace twin::mbs {
 
+// A dense block of a product matrix over some coordinates (System's mass and tangent
+// products): column-major at `offset`, k x k with ld - k rows of zeros below.
+struct DenseBlock {
+  const int* dofs;
+  int k, ld, offset;
+  int force;  // the force element it comes from, -1 for a mass block
+};
+
 class System {
  public:
   System(const Model& m, LinearSolverKind kind, int dense_below);
@@ -107,21 +115,22 @@ class System {
   std::vector<double> Mi_;     // inertial elements' -dQ/dqdd, at force_offset_
   std::vector<int> inertial_;  // indices of the inertial force elements
   std::vector<int> tangent_forces_;  // indices of the force elements with K or C
-  // W of tangent_add in compressed rows (full, both triangles): pattern of the mass and
-  // force blocks; the constant M part; each force block entry's slot; the values for
-  // (w_cc_, w_ck_), rebuilt when the blocks change.
+  // W of tangent_add and M of mass_add as dense blocks over their coordinates (a product
+  // gathers, multiplies a dense block, scatters): the mass blocks summed per set of
+  // coordinates (constant), then one per force element with tangents or an inertia block,
+  // cc sym(C) + ck sym(K) + sym(Mi), refilled for (w_cc_, w_ck_) when those change.
   void build_tangent_pattern();
   void build_tangent(double cc, double ck) const;
-  std::vector<int> w_rowptr_, w_col_, w_slot_;
-  std::vector<double> w_mass_;
-  mutable std::vector<double> w_val_;
+  std::vector<DenseBlock> w_blocks_;
+  size_t w_mass_blocks_ = 0;  // the first ones: M
+  std::vector<std::vector<int>> w_mass_dofs_;
+  mutable std::vector<double> w_block_val_;
+  mutable std::vector<double> w_x_, w_y_;  // a block's gathered vector and product
   mutable double w_cc_ = 0.0, w_ck_ = 0.0;
   mutable bool w_valid_ = false;
   std::vector<Block> mass_blocks_, constraint_blocks_, force_blocks_;
   std::vector<int> diag_slot_;
   std::vector<double> mass_values_;  // M scattered into the pattern, once
-  std::vector<int> mass_rowptr_, mass_col_;  // M in compressed rows, for products
-  std::vector<double> mass_val_;
   // Sparse pattern (upper triangle, CSC, diagonal last in each column): column pointers
   // and row indices. Dense: column-major, lower triangle used.
   std::vector<int> colptr_, rowind_;
