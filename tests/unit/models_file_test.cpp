@@ -554,6 +554,10 @@ TEST(ModelFileErrors, GeometryAndBuilderErrorsGetTheLine) {
   expect_error(kHead + "points:\n  O: {fixed: [0, 0]}\n  Q: {fixed: [1, 0]}\n  P: [1, 1]\nbodies:\n  b: {type: bar, points: [O, Q], mass: 1}\n",
                9, {"bar 'b'", "both points are fixed"});
   expect_error(kPendulum + "joints:\n  j: {type: revolute, points: [P, P]}\n", 10, {"joint 'j'", "joins point 'P' to itself"});
+  // An equation with no coordinate in it: a joint between two fixed points.
+  expect_error(kHead + "points:\n  O: {fixed: [0, 0]}\n  Q: {fixed: [1, 0]}\n  P: [1, 1]\nbodies:\n  b: {type: bar, points: [O, P], mass: 1}\n"
+               "joints:\n  j: {type: revolute, points: [O, Q]}\n",
+               11, {"'j", "the equation involves no coordinates"});
   expect_error(kPendulum + "joints:\n  j: {type: spherical, points: [O, P]}\n", 10, {"joint 'j'", "spatial models only"});
   expect_error(kPendulum + "forces:\n  s: {type: spring_damper, points: [P, [1, 0]], stiffness: 1}\n", 10,
                {"spring-damper 's'", "coincide"});

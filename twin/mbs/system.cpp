@@ -48,7 +48,16 @@ System::System(const Model& m, LinearSolverKind kind, int dense_below) : m_(m) {
   build_tangent_pattern();
 }
 
+// Blocks of at least this many coordinates go dense (gather, block product, scatter); the
+// smaller ones merge into one compressed-row matrix, where a 2 x 2 or 4 x 4 block costs
+// less than a block product's set-up (the N = 40 four-bar's 4-coordinate bars: 26 k ->
+// 65 k instructions per step for its products all dense; the car's 7- to 12-coordinate
+// blocks: 9.3 k -> 5 k per product dense; 6 rather than 8: the car 383 k -> 380 k, the
+// scooter 34.7 k -> 33.4 k per step).
+constexpr int kDenseBlockMin = 6;
+
 void System::build_tangent_pattern() {
+  const int n = m_.nq;
   // Mass blocks over the same coordinates (a knuckle and the rotor lumped into it) sum.
   std::map<std::vector<int>, Eigen::MatrixXd> mass;
   for (const auto& b : m_.mass) {
@@ -63,25 +72,71 @@ void System::build_tangent_pattern() {
     max_k = std::max(max_k, static_cast<size_t>(k));
     w_blocks_.push_back(d);
   };
+  std::vector<std::set<int>> rows(static_cast<size_t>(n));  // the small blocks' pattern
+  auto add_small = [&](const std::vector<int>& dofs) {
+    for (int a : dofs)
+      for (int c : dofs) rows[static_cast<size_t>(a)].insert(c);
+  };
   w_mass_dofs_.reserve(mass.size());
   for (const auto& [dofs, M] : mass) {
+    if (static_cast<int>(dofs.size()) < kDenseBlockMin) {
+      add_small(dofs);
+      continue;
+    }
     w_mass_dofs_.push_back(dofs);
     add_block(w_mass_dofs_.back().data(), static_cast<int>(dofs.size()), -1);
   }
   w_mass_blocks_ = w_blocks_.size();
-  for (int i : tangent_forces_) add_block(m_.forces[static_cast<size_t>(i)]->dofs().data(), m_.forces[static_cast<size_t>(i)]->cols(), i);
+  std::vector<int> with_w = tangent_forces_;
   for (int i : inertial_)
-    if (std::find(tangent_forces_.begin(), tangent_forces_.end(), i) == tangent_forces_.end())
-      add_block(m_.forces[static_cast<size_t>(i)]->dofs().data(), m_.forces[static_cast<size_t>(i)]->cols(), i);
+    if (std::find(with_w.begin(), with_w.end(), i) == with_w.end()) with_w.push_back(i);
+  for (int i : with_w) {
+    const auto& f = *m_.forces[static_cast<size_t>(i)];
+    if (f.cols() >= kDenseBlockMin) {
+      add_block(f.dofs().data(), f.cols(), i);
+    } else {
+      add_small(f.dofs());
+      w_small_forces_.push_back(i);
+    }
+  }
   w_block_val_.assign(static_cast<size_t>(offset), 0.0);
   size_t b = 0;
   for (const auto& [dofs, M] : mass) {  // symmetric part, column-major
+    if (static_cast<int>(dofs.size()) < kDenseBlockMin) continue;
     const DenseBlock& d = w_blocks_[b++];
     for (int c = 0; c < d.k; ++c)
       for (int a = 0; a < d.k; ++a) w_block_val_[static_cast<size_t>(d.offset + c * d.ld + a)] = 0.5 * (M(a, c) + M(c, a));
   }
   w_x_.assign(max_k + kernels::kSlack, 0.0);
   w_y_.assign(max_k + kernels::kSlack, 0.0);
+  // The small blocks in compressed rows (both triangles).
+  w_rowptr_.assign(1, 0);
+  w_col_.clear();
+  for (const auto& r : rows) {
+    w_col_.insert(w_col_.end(), r.begin(), r.end());
+    w_rowptr_.push_back(static_cast<int>(w_col_.size()));
+  }
+  const auto slot = [&](int i, int j) {
+    const auto first = w_col_.begin() + w_rowptr_[static_cast<size_t>(i)];
+    const auto last = w_col_.begin() + w_rowptr_[static_cast<size_t>(i) + 1];
+    return static_cast<int>(std::lower_bound(first, last, j) - w_col_.begin());
+  };
+  w_csr_mass_.assign(w_col_.size(), 0.0);
+  for (const auto& [dofs, M] : mass) {
+    if (static_cast<int>(dofs.size()) >= kDenseBlockMin) continue;
+    for (size_t a = 0; a < dofs.size(); ++a)
+      for (size_t c = 0; c < dofs.size(); ++c)
+        w_csr_mass_[static_cast<size_t>(slot(dofs[a], dofs[c]))] +=
+            0.5 * (M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c)) + M(static_cast<Eigen::Index>(c), static_cast<Eigen::Index>(a)));
+  }
+  w_slot_.assign(K_.size(), 0);
+  for (int i : w_small_forces_) {
+    const auto& dofs = m_.forces[static_cast<size_t>(i)]->dofs();
+    const size_t k = dofs.size(), off = static_cast<size_t>(force_offset_[static_cast<size_t>(i)]);
+    for (size_t a = 0; a < k; ++a)
+      for (size_t c = 0; c < k; ++c) w_slot_[off + a * k + c] = slot(dofs[a], dofs[c]);
+  }
+  w_csr_val_ = w_csr_mass_;
 }
 
 void System::build_tangent(double cc, double ck) const {
@@ -104,6 +159,24 @@ void System::build_tangent(double cc, double ck) const {
         if (inertial) v += 0.5 * (Mi[ac] + Mi[ca]);
         W[c * ld + a] = v;
         W[a * ld + c] = v;
+      }
+  }
+  std::copy(w_csr_mass_.begin(), w_csr_mass_.end(), w_csr_val_.begin());
+  for (int fi : w_small_forces_) {
+    const size_t i = static_cast<size_t>(fi), off = static_cast<size_t>(force_offset_[i]);
+    const bool tangent = m_.forces[i]->has_tangents(), inertial = m_.forces[i]->inertial();
+    const size_t k = m_.forces[i]->dofs().size();
+    const double* K = K_.data() + off;
+    const double* C = C_.data() + off;
+    const double* Mi = Mi_.data() + off;
+    const int* slot = w_slot_.data() + off;
+    for (size_t a = 0; a < k; ++a)
+      for (size_t c = 0; c < k; ++c) {
+        const size_t ac = a * k + c, ca = c * k + a;
+        double v = 0.0;
+        if (tangent) v = cc * (C[ac] + C[ca]) + ck * (K[ac] + K[ca]);
+        if (inertial) v += Mi[ac] + Mi[ca];
+        w_csr_val_[static_cast<size_t>(slot[ac])] += 0.5 * v;
       }
   }
   w_cc_ = cc;
@@ -341,12 +414,26 @@ void block_products(const DenseBlock* blocks, size_t count, const double* vals, 
 
 }  // namespace
 
+void System::csr_add(const double* val, const double* v, double* out) const {
+  const int n = m_.nq;
+  const int* rp = w_rowptr_.data();
+  const int* col = w_col_.data();
+  for (int i = 0; i < n; ++i) {
+    double s = 0.0;
+    TWIN_UNROLL4
+    for (int k = rp[i]; k < rp[i + 1]; ++k) s += val[k] * v[col[k]];
+    out[i] += s;
+  }
+}
+
 void System::mass_add(const double* v, double* out) const {
+  if (!w_col_.empty()) csr_add(w_csr_mass_.data(), v, out);
   block_products(w_blocks_.data(), w_mass_blocks_, w_block_val_.data(), v, out, w_x_.data(), w_y_.data());
 }
 
 void System::tangent_add(double cc, double ck, const double* v, double* out) const {
   if (!w_valid_ || cc != w_cc_ || ck != w_ck_) build_tangent(cc, ck);
+  if (!w_col_.empty()) csr_add(w_csr_val_.data(), v, out);
   block_products(w_blocks_.data(), w_blocks_.size(), w_block_val_.data(), v, out, w_x_.data(), w_y_.data());
 }
 

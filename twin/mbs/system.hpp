@@ -115,10 +115,12 @@ class System {
   std::vector<double> Mi_;     // inertial elements' -dQ/dqdd, at force_offset_
   std::vector<int> inertial_;  // indices of the inertial force elements
   std::vector<int> tangent_forces_;  // indices of the force elements with K or C
-  // W of tangent_add and M of mass_add as dense blocks over their coordinates (a product
-  // gathers, multiplies a dense block, scatters): the mass blocks summed per set of
-  // coordinates (constant), then one per force element with tangents or an inertia block,
-  // cc sym(C) + ck sym(K) + sym(Mi), refilled for (w_cc_, w_ck_) when those change.
+  // W of tangent_add and M of mass_add: the mass blocks summed per set of coordinates
+  // (constant), then one block per force element with tangents or an inertia block,
+  // cc sym(C) + ck sym(K) + sym(Mi), refilled for (w_cc_, w_ck_) when those change. Large
+  // blocks as dense blocks over their coordinates (a product gathers, multiplies a dense
+  // block, scatters), the small ones merged into one compressed-row matrix (both
+  // triangles; the constant mass part, each small force block entry's slot).
   void build_tangent_pattern();
   void build_tangent(double cc, double ck) const;
   std::vector<DenseBlock> w_blocks_;
@@ -126,6 +128,11 @@ class System {
   std::vector<std::vector<int>> w_mass_dofs_;
   mutable std::vector<double> w_block_val_;
   mutable std::vector<double> w_x_, w_y_;  // a block's gathered vector and product
+  std::vector<int> w_small_forces_;
+  std::vector<int> w_rowptr_, w_col_, w_slot_;
+  std::vector<double> w_csr_mass_;
+  mutable std::vector<double> w_csr_val_;
+  void csr_add(const double* val, const double* v, double* out) const;
   mutable double w_cc_ = 0.0, w_ck_ = 0.0;
   mutable bool w_valid_ = false;
   std::vector<Block> mass_blocks_, constraint_blocks_, force_blocks_;
