@@ -25,6 +25,8 @@ packages=(
   nodejs npm
   # system tests (network namespaces) and measuring
   iproute2 time jq lz4
+  # the x86-64 baseline clone of the vector kernels, tested on an emulated processor
+  qemu-user
 )
 
 sudo_cmd=()

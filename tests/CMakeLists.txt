@@ -26,6 +26,23 @@ endfunction()
 twin_unit_tests(twin_unit_mcap "mcap_*.cpp" twin_mcap)
 twin_unit_tests(twin_unit_ingest "ingest_*.cpp" twin_ingest)
 twin_unit_tests(twin_unit_mbs "mbs_*.cpp" twin_mbs)
+# The vector kernels of twin/mbs (dense_kernels.hpp) are compiled twice, for the x86-64
+# baseline and for x86-64-v3 (AVX2, FMA); a processor with AVX2 runs only the second. The
+# linear-solver tests run again on an emulated processor without AVX (qemu-user, from
+# deploy/setup.sh), where the loader picks the baseline clone; TWIN_EXPECT_BASELINE makes
+# the test check that it did.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND TARGET twin_unit_mbs)
+  find_program(QEMU_X86_64 qemu-x86_64)
+  if(QEMU_X86_64)
+    add_test(NAME unit.linear_solvers_baseline_clone
+             COMMAND ${QEMU_X86_64} -cpu Nehalem $<TARGET_FILE:twin_unit_mbs>
+                     --gtest_filter=LinearSolvers.*:EngineAllocation.Supernodal*)
+    set_tests_properties(unit.linear_solvers_baseline_clone PROPERTIES LABELS unit TIMEOUT 120
+                         ENVIRONMENT "TWIN_EXPECT_BASELINE=1")
+  else()
+    message(WARNING "qemu-x86_64 not found (deploy/setup.sh installs qemu-user): the baseline clone of the vector kernels goes untested")
+  endif()
+endif()
 if(TARGET twin_models)
   twin_unit_tests(twin_unit_models "models_*.cpp" twin_models)
 endif()

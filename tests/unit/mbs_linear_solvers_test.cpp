@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cstdlib>
 #include <random>
 #include <set>
 
@@ -233,6 +234,20 @@ TEST(LinearSolvers, CornersOnAChassisAgreeWithEigen) {
       EXPECT_LT((x - ref).lpNorm<Eigen::Infinity>(), 1e-13 * ref.lpNorm<Eigen::Infinity>());
     }
   }
+}
+
+// Which clone of the vector kernels this processor runs (dense_kernels.hpp); under
+// TWIN_EXPECT_BASELINE (the emulated run of tests/CMakeLists.txt) it must be the baseline.
+TEST(LinearSolvers, KernelCloneMatchesTheProcessor) {
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+  const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  testing::Test::RecordProperty("avx2_fma", avx2 ? "yes" : "no");
+  if (std::getenv("TWIN_EXPECT_BASELINE")) {
+    EXPECT_FALSE(avx2) << "the emulated processor reports AVX2: the baseline clone is not tested";
+  }
+#else
+  GTEST_SKIP() << "one build of the kernels on this compiler or processor";
+#endif
 }
 
 }  // namespace
