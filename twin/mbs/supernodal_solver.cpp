@@ -1,11 +1,12 @@
 // Supernodal Cholesky over CHOLMOD's symbolic analysis (sparse_symbolic.hpp).
 //
-// Natural coordinates make L's columns come in runs with one pattern: a corner of the car
-// (a knuckle's points and vectors, its wishbones' and strut's coordinates) is one run 13
-// to 14 columns wide, the chassis and what fills in with it another 26 wide. A run (a
-// supernode) is stored as one dense column-major block, its rows being the union of its
-// columns' patterns, so that the factorization and the solves work in dense kernels
-// (four lanes at a time) instead of entry by entry.
+// Natural coordinates make L's columns come in runs with one pattern: a front corner of
+// the car (a knuckle's points and vectors, its wishbones' coordinates) is one run 15
+// columns wide, the chassis with the rear corners and what fills in with them another 38
+// wide (after relaxation, find_supernodes). A run (a supernode) is stored as one dense
+// column-major block, its rows being the union of its columns' patterns, so that the
+// factorization and the solves work in dense kernels (four lanes at a time) instead of
+// entry by entry.
 //
 // Left-looking (Davis, Direct Methods for Sparse Linear Systems, SIAM 2006, sec. 9.1;
 // CHOLMOD's supernodal factorization does the same with BLAS): for each supernode s, every
@@ -14,7 +15,7 @@
 // place of every matrix entry in the blocks are computed once, in the constructor.
 //
 // Why not CHOLMOD's supernodal factorization: it calls BLAS per supernode and per update
-// with general-purpose bookkeeping and workspace; here the blocks are 1 to 26 wide and
+// with general-purpose bookkeeping and workspace; here the blocks are 1 to 38 wide and
 // every call's set-up counts (the same reason the simplicial kernel is ours).
 #include <algorithm>
 #include <cmath>
