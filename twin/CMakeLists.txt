@@ -70,3 +70,13 @@ if(twin_road_sources)
   target_link_libraries(twin_road PUBLIC Eigen3::Eigen)
   target_compile_options(twin_road PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
 endif()
+
+# twin/observer: Kalman filters whose process model is the multibody model (errorEKF on
+# matrix-R independent coordinates, later EKF, UKF, SSUKF), and the sensor models they
+# read the state through.
+file(GLOB twin_observer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/observer/*.cpp)
+if(twin_observer_sources)
+  add_library(twin_observer ${twin_observer_sources})
+  target_link_libraries(twin_observer PUBLIC twin_mbs PRIVATE Boost::headers)
+  target_compile_options(twin_observer PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+endif()

@@ -1,5 +1,7 @@
 #include "twin/mbs/integrator.hpp"
 
+#include <stdexcept>
+
 namespace twin::mbs {
 
 std::unique_ptr<Integrator> make_ali3p(std::shared_ptr<const Model> m, const IntegratorOptions& o);
@@ -33,6 +35,15 @@ IntegratorOptions options_from(const SolverSettings& s) {
   o.full_newton = s.full_newton;
   o.penalty_ratio = s.penalty_ratio;
   return o;
+}
+
+const std::vector<int>& Integrator::independent() const {
+  static const std::vector<int> none;
+  return none;
+}
+
+bool Integrator::conform_to_independent(Data&, Eigen::MatrixXd*) {
+  throw std::logic_error(model_->where() + ": conform_to_independent needs the matrix-R formulation");
 }
 
 std::unique_ptr<Integrator> make_integrator(std::shared_ptr<const Model> model, const IntegratorOptions& o) {

@@ -10,6 +10,7 @@
 // dense Cholesky instead (LinearSolverKind, twin/mbs/linear_solvers.hpp).
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "twin/mbs/data.hpp"
 
@@ -74,6 +75,16 @@ class Integrator {
   virtual StepReport step(Data& d, double dt) = 0;
   // Name of the linear solver in use ("sparse", "cholmod" or "dense").
   virtual std::string solver_name() const = 0;
+
+  // For observers whose state is the independent coordinates (matrix-R after
+  // initialize(); empty for the other formulations, which have none).
+  virtual const std::vector<int>& independent() const;
+  // Makes d consistent with its independent coordinates, velocities and accelerations
+  // d.q[z], d.qd[z], d.qdd[z] (an observer's correction wrote them): the dependent
+  // coordinates by the position problem from d.q, qd = R zd + s_v, qdd = R zdd + s. With
+  // R given, writes R = dq/dz (nq x nz) there. False when the position problem does not
+  // converge (d is then left as it was). Matrix-R only: the others throw std::logic_error.
+  virtual bool conform_to_independent(Data& d, Eigen::MatrixXd* R);
 
  protected:
   Integrator(std::shared_ptr<const Model> m, IntegratorOptions o)

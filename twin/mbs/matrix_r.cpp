@@ -14,6 +14,7 @@
 #include <Eigen/QR>  // choose_independent
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "twin/mbs/formulation.hpp"
 
@@ -96,7 +97,29 @@ class MatrixR final : public FormulationBase {
     ready_ = true;
   }
 
-  const std::vector<int>& independent() const { return z_idx_; }
+  const std::vector<int>& independent() const override { return z_idx_; }
+
+  bool conform_to_independent(Data& d, Eigen::MatrixXd* R) override {
+    if (!ready_) throw std::logic_error(model_->where() + ": matrix-R: initialize() first");
+    step_dt_ = 0.0;
+    save_start(d);
+    for (size_t k = 0; k < z_idx_.size(); ++k) {
+      const int i = z_idx_[k];
+      const Eigen::Index j = static_cast<Eigen::Index>(k);
+      z_[j] = d.q[i];
+      zd_[j] = d.qd[i];
+      zdd_[j] = d.qdd[i];
+    }
+    if (!positions(d, d.t, true)) {
+      d.q = start_q_;
+      d.qd = start_qd_;
+      d.qdd = start_qdd_;
+      return false;
+    }
+    kinematics(d, d.t);
+    if (R) *R = R_;
+    return true;
+  }
 
   StepReport step(Data& d, double dt) override {
     step_dt_ = dt;

@@ -1,0 +1,182 @@
+// The published observer benchmark on the four-bar and the five-bar (Sanjurjo et al.,
+// Nonlinear Dynamics 88, 2017): the truth simulated with the exact model; the filter's
+// model has gravity 8.81 instead of 9.81 m/s^2 and its crank angles start off by pi/16;
+// dt = 5 ms, 10 s.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "twin/models/model_file.hpp"
+#include "twin/observer/error_ekf.hpp"
+#include "twin/observer/scenario.hpp"
+
+namespace {
+
+using namespace twin;
+using observer::SensorKind;
+using observer::SensorSpec;
+
+const double kPi = 3.14159265358979323846;
+const double kDeg = kPi / 180.0;
+const double kDt = 5e-3, kDuration = 10.0;
+
+std::string model_path(const char* name) { return std::string(TWIN_SOURCE_DIR) + "/examples/models/" + name; }
+
+mbs::IntegratorOptions matrix_r() {
+  mbs::IntegratorOptions o;
+  o.formulation = mbs::Formulation::matrix_r;
+  return o;
+}
+
+// The filter's model: gravity 1 m/s^2 short, the crank angles started pi/16 off.
+std::shared_ptr<const mbs::Model> wrong_model(const char* file, const std::vector<std::string>& cranks,
+                                              const std::vector<std::string>& nominal) {
+  std::vector<std::string> set = {"gravity=[0, -8.81]"};
+  for (size_t k = 0; k < cranks.size(); ++k)
+    set.push_back("coordinates." + cranks[k] + ".initial=" + nominal[k] + " + pi/16");
+  return std::make_shared<const mbs::Model>(models::load_model(model_path(file), set));
+}
+
+struct Result {
+  std::vector<observer::CoordinateErrors> filter, open_loop;
+  double mean_nis = 0.0;  // per measurement
+};
+
+Result run(const char* file, const std::vector<std::string>& cranks, const std::vector<std::string>& nominal,
+           const std::vector<SensorSpec>& sensors, int every, double psd) {
+  auto truth = std::make_shared<const mbs::Model>(models::load_model(model_path(file)));
+  const observer::TruthRun tr = observer::simulate_truth(truth, sensors, matrix_r(), kDt, kDuration, every, 42);
+  auto wrong = wrong_model(file, cranks, nominal);
+  observer::FilterOptions fo;
+  fo.integrator = matrix_r();
+  fo.dt = kDt;
+  fo.acceleration_psd = psd;
+  observer::ErrorEkf ekf(wrong, sensors, fo);
+  const int nz = static_cast<int>(cranks.size());
+  Eigen::VectorXd sigma0(2 * nz);
+  sigma0 << Eigen::VectorXd::Constant(nz, kPi / 16), Eigen::VectorXd::Constant(nz, 0.1);
+  ekf.initialize(mbs::Data(*wrong), sigma0);
+  auto open = mbs::make_integrator(wrong, matrix_r());
+  mbs::Data od(*wrong);
+  open->initialize(od);
+  std::vector<std::vector<double>> fq(static_cast<size_t>(nz)), fv(fq), oq(fq), ov(fq);
+  std::vector<int> idx;
+  double nis_sum = 0.0;
+  long nis_dof = 0;
+  for (const auto& c : cranks) idx.push_back(wrong->coordinate_index(c));
+  for (size_t i = 0; i < tr.t.size(); ++i) {
+    if (i > 0) {
+      ekf.predict_to(tr.t[i]);
+      const observer::UpdateOutcome& u = ekf.correct(tr.readings[i]);
+      nis_sum += u.nis;
+      nis_dof += u.used;
+      EXPECT_TRUE(open->step(od, kDt).converged);
+    }
+    for (int k = 0; k < nz; ++k) {
+      fq[static_cast<size_t>(k)].push_back(ekf.estimate().q[idx[static_cast<size_t>(k)]]);
+      fv[static_cast<size_t>(k)].push_back(ekf.estimate().qd[idx[static_cast<size_t>(k)]]);
+      oq[static_cast<size_t>(k)].push_back(od.q[idx[static_cast<size_t>(k)]]);
+      ov[static_cast<size_t>(k)].push_back(od.qd[idx[static_cast<size_t>(k)]]);
+    }
+  }
+  EXPECT_EQ(ekf.counts().failed, 0) << ekf.last_problem();
+  EXPECT_EQ(ekf.counts().covariance_bad, 0) << ekf.last_problem();
+  Result r;
+  r.mean_nis = nis_dof ? nis_sum / static_cast<double>(nis_dof) : 0.0;
+  std::printf("%s: mean NIS per measurement %.3f over %ld\n", file, r.mean_nis, nis_dof);
+  for (int k = 0; k < nz; ++k) {
+    r.filter.push_back(observer::rms_errors(fq[static_cast<size_t>(k)], fv[static_cast<size_t>(k)], tr, idx[static_cast<size_t>(k)]));
+    r.open_loop.push_back(observer::rms_errors(oq[static_cast<size_t>(k)], ov[static_cast<size_t>(k)], tr, idx[static_cast<size_t>(k)]));
+    std::printf("%s %s: filter %.5f rad %.5f rad/s, open loop %.5f rad %.5f rad/s\n", file, cranks[static_cast<size_t>(k)].c_str(),
+                r.filter.back().position, r.filter.back().velocity, r.open_loop.back().position, r.open_loop.back().velocity);
+  }
+  return r;
+}
+
+SensorSpec encoder(const char* name, const char* coord) {
+  SensorSpec s;
+  s.name = name;
+  s.kind = SensorKind::encoder;
+  s.coordinate = coord;
+  s.sigma = 1.0 * kDeg;
+  return s;
+}
+
+SensorSpec gyroscope(const char* name, const char* body) {
+  SensorSpec s;
+  s.name = name;
+  s.kind = SensorKind::gyroscope;
+  s.body = body;
+  s.sigma = 9.839e-4;
+  return s;
+}
+
+// The plant noise, one value per mechanism: the acceleration spectral density whose
+// mean NIS per measurement on the encoder scenario is nearest 1 among 0.01, 0.03, 0.1, ...
+// 10 (rad/s^2)^2 s: four-bar 1.003 at 0.1, five-bar 0.977 at 1 (1.040 at 0.3). Held for
+// that mechanism's other scenarios. TWIN_PSD overrides it, for sweeps.
+double psd(double chosen) {
+  const char* p = std::getenv("TWIN_PSD");
+  return p ? std::atof(p) : chosen;
+}
+const double kFourBarPsd = 0.1, kFiveBarPsd = 1.0;
+
+// Within 25 % of the reference implementation (the authors' MATLAB toolbox on these
+// scenarios), or better.
+void expect_near_reference(double value, double reference, const char* what) {
+  EXPECT_LT(value, 1.25 * reference) << what << ": reference " << reference;
+}
+
+TEST(ObserverBenchmark, FourBarCrankEncoderErrorEkf) {
+  const Result r = run("four_bar.yaml", {"theta1"}, {"pi/3"}, {encoder("crank", "theta1")}, 1, psd(kFourBarPsd));
+  EXPECT_LT(r.filter[0].position, 0.1 * r.open_loop[0].position);
+  EXPECT_LT(r.filter[0].position, 1.0 * kDeg);
+  expect_near_reference(r.filter[0].position, 0.0051, "crank angle RMSE, rad");
+  expect_near_reference(r.filter[0].velocity, 0.056, "crank rate RMSE, rad/s");
+  EXPECT_NEAR(r.mean_nis, 1.0, 0.1);
+}
+
+TEST(ObserverBenchmark, FourBarCouplerGyroErrorEkf) {
+  const Result r = run("four_bar.yaml", {"theta1"}, {"pi/3"}, {gyroscope("coupler", "coupler")}, 1, psd(kFourBarPsd));
+  EXPECT_LT(r.filter[0].velocity, 0.1 * r.open_loop[0].velocity);
+  EXPECT_LT(r.filter[0].position, 0.1 * r.open_loop[0].position);
+  expect_near_reference(r.filter[0].position, 0.046, "crank angle RMSE, rad");
+  expect_near_reference(r.filter[0].velocity, 0.026, "crank rate RMSE, rad/s");
+}
+
+TEST(ObserverBenchmark, FiveBarTwoCrankEncodersErrorEkf) {
+  const Result single = run("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+                            {encoder("crank_a", "theta1"), encoder("crank_b", "theta2")}, 1, psd(kFiveBarPsd));
+  const Result multi = run("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+                           {encoder("crank_a", "theta1"), encoder("crank_b", "theta2")}, 3, psd(kFiveBarPsd));
+  const double ref_q[2] = {0.0071, 0.0068}, ref_v[2] = {0.16, 0.13};
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT(single.filter[k].position, 0.1 * single.open_loop[k].position);
+    EXPECT_LT(single.filter[k].position, 1.0 * kDeg);
+    expect_near_reference(single.filter[k].position, ref_q[k], "crank angle RMSE, rad");
+    expect_near_reference(single.filter[k].velocity, ref_v[k], "crank rate RMSE, rad/s");
+    // Sensors every 3 steps: between single-rate and open loop.
+    EXPECT_GT(multi.filter[k].position, single.filter[k].position);
+    EXPECT_LT(multi.filter[k].position, 0.1 * multi.open_loop[k].position);
+    expect_near_reference(multi.filter[k].position, 0.013, "crank angle RMSE, encoders every 3 steps, rad");
+  }
+  EXPECT_NEAR(single.mean_nis, 1.0, 0.1);
+}
+
+// The initial angle error is not observable from rates within 10 s: the velocity error
+// falls, the position error stays about the initial pi/16 (0.196 rad).
+TEST(ObserverBenchmark, FiveBarTwoCrankGyrosErrorEkf) {
+  const Result r = run("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+                       {gyroscope("crank_a", "crank_a"), gyroscope("crank_b", "crank_b")}, 1, psd(kFiveBarPsd));
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT(r.filter[k].velocity, 0.1 * r.open_loop[k].velocity);
+    expect_near_reference(r.filter[k].velocity, 0.0010, "crank rate RMSE, rad/s");
+    EXPECT_NEAR(r.filter[k].position, 0.197, 0.02);
+  }
+}
+
+}  // namespace

@@ -1,0 +1,140 @@
+// The parts the filters share: the Joseph-form update, the covariance checks, the sensor
+// models, and the errorEKF's handling of bad measurements.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "twin/models/model_file.hpp"
+#include "twin/observer/error_ekf.hpp"
+#include "twin/observer/kalman.hpp"
+#include "twin/observer/sensor.hpp"
+
+namespace {
+
+using namespace twin;
+
+std::shared_ptr<const mbs::Model> four_bar() {
+  return std::make_shared<const mbs::Model>(models::load_model(std::string(TWIN_SOURCE_DIR) + "/examples/models/four_bar.yaml"));
+}
+
+TEST(KalmanUpdate, JosephFormMatchesTheScalarClosedForm) {
+  // x ~ N(0, 4), y = 2 x + v, v ~ N(0, 1): K = 8 / 17, P+ = 4 / 17.
+  Eigen::MatrixXd P(1, 1), H(1, 1);
+  P << 4.0;
+  H << 2.0;
+  Eigen::VectorXd r(1), nu(1), dx;
+  r << 1.0;
+  nu << 3.0;
+  observer::UpdateOutcome out;
+  ASSERT_TRUE(observer::joseph_update(P, H, r, nu, 0.0, dx, out, nullptr));
+  EXPECT_NEAR(dx[0], 3.0 * 8.0 / 17.0, 1e-15);
+  EXPECT_NEAR(P(0, 0), 4.0 / 17.0, 1e-15);
+  EXPECT_NEAR(out.nis, 9.0 / 17.0, 1e-15);
+  EXPECT_EQ(out.used, 1);
+}
+
+TEST(KalmanUpdate, GateLeavesOutTheOutlierOnly) {
+  Eigen::MatrixXd P = Eigen::MatrixXd::Identity(2, 2), H = Eigen::MatrixXd::Identity(2, 2);
+  Eigen::VectorXd r = Eigen::VectorXd::Ones(2), nu(2), dx;
+  nu << 0.5, 100.0;  // NIS 0.125 and 5000
+  observer::UpdateOutcome out;
+  const double gate = observer::chi_square_quantile(0.9999, 1);
+  EXPECT_NEAR(gate, 15.1367, 1e-3);
+  ASSERT_TRUE(observer::joseph_update(P, H, r, nu, gate, dx, out, nullptr));
+  EXPECT_EQ(out.used, 1);
+  EXPECT_EQ(out.gated, 1);
+  EXPECT_NEAR(dx[0], 0.25, 1e-15);
+  EXPECT_EQ(dx[1], 0.0);
+  EXPECT_EQ(P(1, 1), 1.0);
+}
+
+TEST(KalmanUpdate, CovarianceCheckNamesWhatIsWrong) {
+  Eigen::MatrixXd P(2, 2);
+  P << 1.0, 2.0, 2.0, 1.0;  // eigenvalues 3 and -1
+  std::string why;
+  EXPECT_FALSE(observer::covariance_ok(P, &why));
+  EXPECT_NE(why.find("not positive definite"), std::string::npos) << why;
+  P << 1.0, 0.1, 0.0, 1.0;
+  EXPECT_FALSE(observer::covariance_ok(P, &why));
+  EXPECT_NE(why.find("not symmetric"), std::string::npos) << why;
+  P << 1.0, 0.1, 0.1, 1.0;
+  EXPECT_TRUE(observer::covariance_ok(P, &why));
+}
+
+TEST(Sensors, PlanarGyroscopeReadsTheBarsTurnRate) {
+  auto m = four_bar();
+  mbs::Data d(*m);
+  auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
+  integ->initialize(d);
+  d.qd.setRandom();  // any velocities: the reading is the rate of the crank's direction
+  observer::SensorSpec s;
+  s.name = "g";
+  s.kind = observer::SensorKind::gyroscope;
+  s.body = "crank";
+  s.sigma = 1e-3;
+  const observer::Sensor g(*m, s);
+  const int p1 = m->coordinate_index("P1.x");
+  const Eigen::Vector2d u = d.q.segment<2>(p1), ud = d.qd.segment<2>(p1);  // crank from the fixed A = 0
+  EXPECT_NEAR(g.measure(d), (u.x() * ud.y() - u.y() * ud.x()) / u.squaredNorm(), 1e-14);
+  Eigen::VectorXd hq(m->nq), hqd(m->nq), hqdd(m->nq);
+  g.gradients(d, hq.data(), hqd.data(), hqdd.data());
+  EXPECT_NEAR(hqd[p1], -u.y() / u.squaredNorm(), 1e-9);
+  EXPECT_NEAR(hqd[p1 + 1], u.x() / u.squaredNorm(), 1e-9);
+}
+
+TEST(Sensors, BadSpecsNameTheSensorAndField) {
+  auto m = four_bar();
+  observer::SensorSpec s;
+  s.name = "wheel_gyro";
+  s.kind = observer::SensorKind::gyroscope;
+  s.body = "wheel";
+  s.sigma = 1e-3;
+  try {
+    observer::Sensor g(*m, s);
+    FAIL() << "accepted an unknown body";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("sensor 'wheel_gyro' (gyroscope): unknown body 'wheel'"), std::string::npos) << e.what();
+  }
+  s.body = "crank";
+  s.sigma = -1.0;
+  EXPECT_THROW(observer::Sensor(*m, s), std::invalid_argument);
+  s.kind = observer::SensorKind::encoder;
+  s.sigma = 1.0;
+  s.coordinate = "theta9";
+  EXPECT_THROW(observer::Sensor(*m, s), std::invalid_argument);
+}
+
+TEST(ErrorEkf, NanMeasurementsAreSkippedAndCounted) {
+  auto m = four_bar();
+  observer::SensorSpec s;
+  s.name = "crank";
+  s.kind = observer::SensorKind::encoder;
+  s.coordinate = "theta1";
+  s.sigma = 0.01;
+  observer::FilterOptions fo;
+  fo.integrator.formulation = mbs::Formulation::matrix_r;
+  observer::ErrorEkf ekf(m, {s}, fo);
+  Eigen::VectorXd sigma0(2);
+  sigma0 << 0.1, 0.1;
+  ekf.initialize(mbs::Data(*m), sigma0);
+  ekf.predict_to(0.01);
+  const Eigen::MatrixXd before = ekf.covariance();
+  ekf.correct({{0, 0.01, std::numeric_limits<double>::quiet_NaN()}});
+  EXPECT_EQ(ekf.counts().not_finite, 1);
+  EXPECT_EQ(ekf.counts().updates, 0);
+  EXPECT_EQ(ekf.covariance(), before);
+  ekf.correct({{0, 0.01, ekf.estimate().q[m->coordinate_index("theta1")] + 0.005}});
+  EXPECT_EQ(ekf.counts().updates, 1);
+  EXPECT_LT(ekf.covariance()(0, 0), before(0, 0));
+  EXPECT_THROW(ekf.correct({{3, 0.01, 0.0}}), std::invalid_argument);
+}
+
+TEST(ErrorEkf, RefusesAFormulationWithoutIndependentCoordinates) {
+  auto m = four_bar();
+  observer::FilterOptions fo;
+  fo.integrator.formulation = mbs::Formulation::ali3p;
+  EXPECT_THROW(observer::ErrorEkf(m, {}, fo), std::invalid_argument);
+}
+
+}  // namespace

@@ -1,0 +1,35 @@
+#pragma once
+// Benchmark scenarios of the observers: a truth simulated with the exact model, sensor
+// readings of it with Gaussian noise, and the errors of an estimate against it.
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "twin/mbs/integrator.hpp"
+#include "twin/observer/sensor.hpp"
+
+namespace twin::observer {
+
+struct TruthRun {
+  std::vector<double> t;              // s, the step times (t[0] = 0, the initial state)
+  std::vector<Eigen::VectorXd> q, qd;  // the true coordinates and velocities at each t
+  // The readings taken at each t (empty where none): every `every` steps, each sensor
+  // once, its true value plus N(0, sigma^2). None at t = 0.
+  std::vector<std::vector<Measurement>> readings;
+};
+
+// Simulates `truth` from its initial state for `duration` s in steps of dt with the given
+// integrator options; throws std::runtime_error when a step fails.
+TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vector<SensorSpec>& sensors,
+                        const mbs::IntegratorOptions& o, double dt, double duration, int every, std::uint64_t seed);
+
+// Root-mean-square errors of a coordinate's estimate over the run (all steps after t = 0).
+struct CoordinateErrors {
+  double position = 0.0;  // rad or m
+  double velocity = 0.0;  // rad/s or m/s
+};
+CoordinateErrors rms_errors(const std::vector<double>& estimate_q, const std::vector<double>& estimate_qd,
+                            const TruthRun& truth, int coord);
+
+}  // namespace twin::observer

@@ -1,0 +1,71 @@
+#pragma once
+// Sensor models of an observer: what a sensor would read from a state of the model. Each
+// is a function h(q, qd, qdd) of the coordinates, velocities and accelerations, with its
+// gradients (finite differences over the few coordinates it depends on: an encoder reads
+// one, a body sensor the coordinates of its body's frame).
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "twin/mbs/data.hpp"
+#include "twin/mbs/model.hpp"
+
+namespace twin::observer {
+
+enum class SensorKind {
+  encoder,        // a coordinate's value (a joint's angle or distance), rad or m
+  gyroscope,      // angular rate of a body, rad/s: planar about z; spatial about a body axis
+  accelerometer,  // specific force (acceleration minus gravity) at a body point along a body axis, m/s^2
+  position,       // a world component of a body point, m
+};
+SensorKind parse_sensor_kind(const std::string& s);  // "encoder" | "gyroscope" | "accelerometer" | "position"
+std::string to_string(SensorKind k);
+
+// A sensor as a user declares it (observer configuration, scenario).
+struct SensorSpec {
+  std::string name;
+  SensorKind kind = SensorKind::encoder;
+  std::string coordinate;  // encoder: the coordinate it reads
+  std::string body;        // gyroscope, accelerometer, position: the body it sits on
+  mbs::Vec3 at = mbs::Vec3::Zero();  // accelerometer, position: local coordinates on the body's frame
+  int axis = 0;            // body axis (gyroscope 3D, accelerometer) or world axis (position): 0, 1, 2
+  double sigma = 0.0;      // standard deviation of the noise, SI units
+  double rate = 0.0;       // Hz; 0: one sample per filter step
+};
+
+// A sensor compiled against a model. Construction checks the spec (unknown body or
+// coordinate, axis out of range, sigma not positive) and throws std::invalid_argument
+// naming the sensor and the field.
+class Sensor {
+ public:
+  Sensor(const mbs::Model& m, const SensorSpec& spec);
+  const SensorSpec& spec() const { return spec_; }
+  const std::string& name() const { return spec_.name; }
+  double sigma() const { return spec_.sigma; }
+  // The coordinates h depends on (its gradients are zero elsewhere).
+  const std::vector<int>& support() const { return support_; }
+  bool reads_accelerations() const { return spec_.kind == SensorKind::accelerometer; }
+  bool reads_velocities() const { return spec_.kind == SensorKind::gyroscope; }
+
+  double measure(const mbs::Data& d) const { return h(d.q.data(), d.qd.data(), d.qdd.data()); }
+  // dh/dq, dh/dqd, dh/dqdd at d (each nq long, overwritten), by central differences.
+  void gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd) const;
+
+ private:
+  double h(const double* q, const double* qd, const double* qdd) const;
+  const mbs::Model* m_;
+  SensorSpec spec_;
+  int coord_ = -1;
+  const mbs::BodyInfo* body_ = nullptr;
+  std::vector<int> support_;
+  mutable Eigen::VectorXd xq_, xqd_, xqdd_;  // perturbed copies for gradients()
+};
+
+// One reading of a sensor at its source time.
+struct Measurement {
+  int sensor = -1;  // index in the observer's sensor list
+  double t = 0.0;   // s
+  double value = 0.0;
+};
+
+}  // namespace twin::observer
