@@ -12,6 +12,7 @@
 
 #include "twin/models/model_file.hpp"
 #include "twin/observer/error_ekf.hpp"
+#include "twin/observer/sigma_point_filter.hpp"
 #include "twin/observer/scenario.hpp"
 
 namespace {
@@ -46,8 +47,8 @@ struct Result {
   double mean_nis = 0.0;  // per measurement
 };
 
-Result run(const char* file, const std::vector<std::string>& cranks, const std::vector<std::string>& nominal,
-           const std::vector<SensorSpec>& sensors, int every, double psd) {
+Result run(observer::FilterKind kind, const char* file, const std::vector<std::string>& cranks,
+           const std::vector<std::string>& nominal, const std::vector<SensorSpec>& sensors, int every, double psd) {
   auto truth = std::make_shared<const mbs::Model>(models::load_model(model_path(file)));
   const observer::TruthRun tr = observer::simulate_truth(truth, sensors, matrix_r(), kDt, kDuration, every, 42);
   auto wrong = wrong_model(file, cranks, nominal);
@@ -55,7 +56,8 @@ Result run(const char* file, const std::vector<std::string>& cranks, const std::
   fo.integrator = matrix_r();
   fo.dt = kDt;
   fo.acceleration_psd = psd;
-  observer::ErrorEkf ekf(wrong, sensors, fo);
+  auto filter = observer::make_filter(kind, wrong, sensors, fo);
+  observer::Filter& ekf = *filter;
   const int nz = static_cast<int>(cranks.size());
   Eigen::VectorXd sigma0(2 * nz);
   sigma0 << Eigen::VectorXd::Constant(nz, kPi / 16), Eigen::VectorXd::Constant(nz, 0.1);
@@ -91,7 +93,7 @@ Result run(const char* file, const std::vector<std::string>& cranks, const std::
   for (int k = 0; k < nz; ++k) {
     r.filter.push_back(observer::rms_errors(fq[static_cast<size_t>(k)], fv[static_cast<size_t>(k)], tr, idx[static_cast<size_t>(k)]));
     r.open_loop.push_back(observer::rms_errors(oq[static_cast<size_t>(k)], ov[static_cast<size_t>(k)], tr, idx[static_cast<size_t>(k)]));
-    std::printf("%s %s: filter %.5f rad %.5f rad/s, open loop %.5f rad %.5f rad/s\n", file, cranks[static_cast<size_t>(k)].c_str(),
+    std::printf("%s %s %s: filter %.5f rad %.5f rad/s, open loop %.5f rad %.5f rad/s\n", ekf.name().c_str(), file, cranks[static_cast<size_t>(k)].c_str(),
                 r.filter.back().position, r.filter.back().velocity, r.open_loop.back().position, r.open_loop.back().velocity);
   }
   return r;
@@ -125,14 +127,17 @@ double psd(double chosen) {
 }
 const double kFourBarPsd = 0.1, kFiveBarPsd = 1.0;
 
+class ObserverBenchmark : public ::testing::TestWithParam<observer::FilterKind> {};
+
 // Within 25 % of the reference implementation (the authors' MATLAB toolbox on these
 // scenarios), or better.
 void expect_near_reference(double value, double reference, const char* what) {
   EXPECT_LT(value, 1.25 * reference) << what << ": reference " << reference;
 }
 
-TEST(ObserverBenchmark, FourBarCrankEncoderErrorEkf) {
-  const Result r = run("four_bar.yaml", {"theta1"}, {"pi/3"}, {encoder("crank", "theta1")}, 1, psd(kFourBarPsd));
+TEST_P(ObserverBenchmark, FourBarCrankEncoder) {
+  const observer::FilterKind kind = GetParam();
+  const Result r = run(kind, "four_bar.yaml", {"theta1"}, {"pi/3"}, {encoder("crank", "theta1")}, 1, psd(kFourBarPsd));
   EXPECT_LT(r.filter[0].position, 0.1 * r.open_loop[0].position);
   EXPECT_LT(r.filter[0].position, 1.0 * kDeg);
   expect_near_reference(r.filter[0].position, 0.0051, "crank angle RMSE, rad");
@@ -140,18 +145,20 @@ TEST(ObserverBenchmark, FourBarCrankEncoderErrorEkf) {
   EXPECT_NEAR(r.mean_nis, 1.0, 0.1);
 }
 
-TEST(ObserverBenchmark, FourBarCouplerGyroErrorEkf) {
-  const Result r = run("four_bar.yaml", {"theta1"}, {"pi/3"}, {gyroscope("coupler", "coupler")}, 1, psd(kFourBarPsd));
+TEST_P(ObserverBenchmark, FourBarCouplerGyro) {
+  const observer::FilterKind kind = GetParam();
+  const Result r = run(kind, "four_bar.yaml", {"theta1"}, {"pi/3"}, {gyroscope("coupler", "coupler")}, 1, psd(kFourBarPsd));
   EXPECT_LT(r.filter[0].velocity, 0.1 * r.open_loop[0].velocity);
   EXPECT_LT(r.filter[0].position, 0.1 * r.open_loop[0].position);
   expect_near_reference(r.filter[0].position, 0.046, "crank angle RMSE, rad");
   expect_near_reference(r.filter[0].velocity, 0.026, "crank rate RMSE, rad/s");
 }
 
-TEST(ObserverBenchmark, FiveBarTwoCrankEncodersErrorEkf) {
-  const Result single = run("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+TEST_P(ObserverBenchmark, FiveBarTwoCrankEncoders) {
+  const observer::FilterKind kind = GetParam();
+  const Result single = run(kind, "five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
                             {encoder("crank_a", "theta1"), encoder("crank_b", "theta2")}, 1, psd(kFiveBarPsd));
-  const Result multi = run("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+  const Result multi = run(kind, "five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
                            {encoder("crank_a", "theta1"), encoder("crank_b", "theta2")}, 3, psd(kFiveBarPsd));
   const double ref_q[2] = {0.0071, 0.0068}, ref_v[2] = {0.16, 0.13};
   for (int k = 0; k < 2; ++k) {
@@ -167,16 +174,31 @@ TEST(ObserverBenchmark, FiveBarTwoCrankEncodersErrorEkf) {
   EXPECT_NEAR(single.mean_nis, 1.0, 0.1);
 }
 
-// The initial angle error is not observable from rates within 10 s: the velocity error
-// falls, the position error stays about the initial pi/16 (0.196 rad).
-TEST(ObserverBenchmark, FiveBarTwoCrankGyrosErrorEkf) {
-  const Result r = run("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+// The rates alone: the velocity error falls; the position error is reported as it is.
+TEST_P(ObserverBenchmark, FiveBarTwoCrankGyros) {
+  const observer::FilterKind kind = GetParam();
+  const Result r = run(kind, "five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
                        {gyroscope("crank_a", "crank_a"), gyroscope("crank_b", "crank_b")}, 1, psd(kFiveBarPsd));
   for (int k = 0; k < 2; ++k) {
     EXPECT_LT(r.filter[k].velocity, 0.1 * r.open_loop[k].velocity);
     expect_near_reference(r.filter[k].velocity, 0.0010, "crank rate RMSE, rad/s");
-    EXPECT_NEAR(r.filter[k].position, 0.197, 0.02);
+    // The errorEKF's transition F = [I, h I; 0, I] has no path from the angles to the
+    // rates: its angle error stays where it started. The sigma points go through the
+    // dynamics, where the gravity torques depend on the configuration, and find the
+    // angles from the rates over the 10 s (about 0.024 rad left).
+    if (kind == observer::FilterKind::error_ekf)
+      EXPECT_NEAR(r.filter[k].position, 0.197, 0.02);
+    else
+      EXPECT_LT(r.filter[k].position, 0.5 * 0.197);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Filters, ObserverBenchmark,
+                         ::testing::Values(observer::FilterKind::error_ekf, observer::FilterKind::ukf, observer::FilterKind::ssukf),
+                         [](const ::testing::TestParamInfo<observer::FilterKind>& i) {
+                           return std::string(i.param == observer::FilterKind::error_ekf ? "errorEKF"
+                                              : i.param == observer::FilterKind::ukf     ? "UKF"
+                                                                                          : "SSUKF");
+                         });
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "twin/observer/error_ekf.hpp"
 #include "twin/observer/kalman.hpp"
 #include "twin/observer/sensor.hpp"
+#include "twin/observer/sigma_point_filter.hpp"
 
 namespace {
 
@@ -134,7 +135,25 @@ TEST(ErrorEkf, RefusesAFormulationWithoutIndependentCoordinates) {
   auto m = four_bar();
   observer::FilterOptions fo;
   fo.integrator.formulation = mbs::Formulation::ali3p;
-  EXPECT_THROW(observer::ErrorEkf(m, {}, fo), std::invalid_argument);
+  EXPECT_THROW(observer::ErrorEkf(m, std::vector<observer::SensorSpec>{}, fo), std::invalid_argument);
+}
+
+}  // namespace
+
+namespace {
+
+// Both sets reproduce a mean and a covariance exactly: sum wm U_i = 0, sum wc U_i U_i^T = I.
+TEST(SigmaPoints, ReproduceMeanAndCovarianceExactly) {
+  for (auto kind : {twin::observer::SigmaPoints::symmetric, twin::observer::SigmaPoints::spherical_simplex})
+    for (int L : {1, 2, 4, 7}) {
+      Eigen::MatrixXd U;
+      Eigen::VectorXd wm, wc;
+      twin::observer::unit_sigma_points(kind, L, 0.5, U, wm, wc);
+      EXPECT_EQ(U.cols(), kind == twin::observer::SigmaPoints::symmetric ? 2 * L + 1 : L + 2);
+      EXPECT_NEAR(wm.sum(), 1.0, 1e-15);
+      EXPECT_LT((U * wm).norm(), 1e-14) << L;
+      EXPECT_LT((U * wc.asDiagonal() * U.transpose() - Eigen::MatrixXd::Identity(L, L)).norm(), 1e-13) << L;
+    }
 }
 
 }  // namespace

@@ -1,0 +1,129 @@
+#include "twin/observer/filter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace twin::observer {
+
+Filter::Filter(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o)
+    : model_(std::move(model)), options_(o) {
+  if (o.integrator.formulation != mbs::Formulation::matrix_r)
+    throw std::invalid_argument(model_->where() + ": the filters run on the matrix-R formulation (their state is the independent coordinates)");
+  if (!(o.dt > 0.0)) throw std::invalid_argument("filter: dt must be positive");
+  if (!(o.acceleration_psd >= 0.0)) throw std::invalid_argument("filter: acceleration_psd must be >= 0");
+  for (const auto& s : sensors) {
+    // A sigma point or a perturbed state has the accelerations of the kinematics, not of
+    // the dynamics: an accelerometer needs them from the equations of motion.
+    if (s.kind == SensorKind::accelerometer)
+      throw std::invalid_argument("sensor '" + s.name + "': the filters do not take accelerometers yet (their readings need the accelerations of the dynamics)");
+    sensors_.emplace_back(*model_, s);
+  }
+  integ_ = mbs::make_integrator(model_, o.integrator);
+}
+
+void Filter::initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0) {
+  d_ = d0;
+  integ_->initialize(d_);
+  nz_ = static_cast<int>(integ_->independent().size());
+  if (sigma0.size() != 2 * nz_) {
+    std::ostringstream os;
+    os << name() << ": " << sigma0.size() << " initial standard deviations for " << 2 * nz_ << " states (z and zd of "
+       << nz_ << " independent coordinates)";
+    throw std::invalid_argument(os.str());
+  }
+  P_ = sigma0.array().square().matrix().asDiagonal();
+  saved_ = d_;
+  counts_ = FilterCounts{};
+  problem_.clear();
+}
+
+void Filter::add_plant_noise(double h, Eigen::MatrixXd& P) const {
+  const double q = options_.acceleration_psd;
+  for (int k = 0; k < nz_; ++k) {
+    P(k, k) += q * h * h * h / 3.0;
+    P(k, nz_ + k) += q * h * h / 2.0;
+    P(nz_ + k, k) += q * h * h / 2.0;
+    P(nz_ + k, nz_ + k) += q * h;
+  }
+}
+
+void Filter::read_x(const mbs::Data& d, Eigen::Ref<Eigen::VectorXd> x) const {
+  const auto& z = integ_->independent();
+  for (int k = 0; k < nz_; ++k) {
+    x[k] = d.q[z[static_cast<size_t>(k)]];
+    x[nz_ + k] = d.qd[z[static_cast<size_t>(k)]];
+  }
+}
+
+bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx) {
+  const auto& z = integ_->independent();
+  for (int k = 0; k < nz_; ++k) {
+    d.q[z[static_cast<size_t>(k)]] += dx[k];
+    d.qd[z[static_cast<size_t>(k)]] += dx[nz_ + k];
+  }
+  return integ_->conform_to_independent(d, nullptr);
+}
+
+void Filter::predict_to(double t) {
+  // (A step that would end within 1 ns of t ends at t.)
+  while (t - d_.t > 1e-9) {
+    const double h = std::min(options_.dt, t - d_.t);
+    propagate(h);
+  }
+}
+
+const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
+  last_ = UpdateOutcome{};
+  std::vector<int> which;
+  std::vector<double> values;
+  for (const auto& me : ms) {
+    if (me.sensor < 0 || me.sensor >= static_cast<int>(sensors_.size()))
+      throw std::invalid_argument(name() + ": measurement of sensor " + std::to_string(me.sensor) + ", which does not exist");
+    if (!std::isfinite(me.value)) {
+      ++counts_.not_finite;
+      continue;
+    }
+    which.push_back(me.sensor);
+    values.push_back(me.value);
+  }
+  if (which.empty()) return last_;
+  const Eigen::Index m = static_cast<Eigen::Index>(which.size());
+  Eigen::MatrixXd H;
+  Eigen::VectorXd yhat;
+  linearize(which, H, yhat);
+  Eigen::VectorXd nu(m), r(m);
+  for (Eigen::Index a = 0; a < m; ++a) {
+    const Sensor& s = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])];
+    nu[a] = values[static_cast<size_t>(a)] - yhat[a];
+    r[a] = s.sigma() * s.sigma();
+  }
+  Eigen::MatrixXd P = P_;
+  Eigen::VectorXd dx;
+  std::string why;
+  if (!joseph_update(P, H, r, nu, options_.gate, dx, last_, &why)) {
+    ++counts_.failed;
+    problem_ = "t = " + std::to_string(d_.t) + " s: " + why;
+    return last_;
+  }
+  counts_.gated += last_.gated;
+  if (last_.used == 0) return last_;
+  saved_ = d_;
+  if (!move(d_, dx)) {
+    d_ = saved_;
+    ++counts_.failed;
+    problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";
+    return last_;
+  }
+  P_ = P;
+  ++counts_.updates;
+  counts_.measurements += last_.used;
+  if (!covariance_ok(P_, &why)) {
+    ++counts_.covariance_bad;
+    problem_ = "t = " + std::to_string(d_.t) + " s: " + why;
+  }
+  return last_;
+}
+
+}  // namespace twin::observer
