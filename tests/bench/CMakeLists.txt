@@ -8,6 +8,8 @@
 #                          MCAP writer (when benchmark::benchmark is found)
 #   bench_mbs              Google Benchmark: multibody step cost and real-time factor
 #                          (five-bar, Andrews, N-four-bar N = 10/40/160; ALI3-P, matrix-R, penalty)
+#   bench_observer         Google Benchmark: cost per filter step (errorEKF, UKF, SSUKF on the
+#                          four-bar and five-bar benchmark) and multibody steps per filter step
 #   bench_metrics          Google Benchmark: ISO 2631-1 weighting and reduction of
 #                          9 channels at 25.6 kHz (real-time factor)
 #   bench_road             Google Benchmark: ns per road query (flat, profile, ISO 8608,
@@ -43,6 +45,12 @@ if(benchmark_FOUND AND TARGET twin_models)
   target_compile_definitions(bench_mbs PRIVATE TWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+if(benchmark_FOUND AND TARGET twin_observer AND TARGET twin_models)
+  add_executable(bench_observer bench_observer.cpp)
+  target_link_libraries(bench_observer PRIVATE twin_observer twin_models benchmark::benchmark)
+  target_compile_definitions(bench_observer PRIVATE TWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
 if(benchmark_FOUND AND TARGET twin_metrics AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_metrics.cpp)
   add_executable(bench_metrics bench_metrics.cpp)
   target_link_libraries(bench_metrics PRIVATE twin_metrics benchmark::benchmark)
@@ -54,7 +62,7 @@ if(benchmark_FOUND AND TARGET twin_road AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/b
   target_compile_definitions(bench_road PRIVATE TWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-foreach(t bench_mbs bench_metrics bench_road bench_monitor make_highrate_session dds_latency proto_async_record bench_serialization)
+foreach(t bench_mbs bench_observer bench_metrics bench_road bench_monitor make_highrate_session dds_latency proto_async_record bench_serialization)
   if(TARGET ${t})
     set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   endif()

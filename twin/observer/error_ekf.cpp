@@ -25,37 +25,48 @@ void ErrorEkf::propagate(double h) {
 }
 
 void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) {
+  // In q-space first: y = h(q, qd) with gradients h_q, h_qd (Sensor::gradients); then
+  // through the model: dq = R dz, dqd = R dzd + V dz, V = d(qd)/dz at fixed zd. So
+  //   H = [h_q R + h_qd V,  h_qd R].
+  // R comes with the velocity problem at the estimate; V, by central differences through
+  // the position and velocity problems, only when a sensor reads velocities.
   const auto& z = integ_->independent();
-  const Eigen::Index m = static_cast<Eigen::Index>(which.size());
+  const Eigen::Index m = static_cast<Eigen::Index>(which.size()), n = model_->nq;
   H = Eigen::MatrixXd::Zero(m, 2 * nz_);
   yhat.resize(m);
-  for (Eigen::Index a = 0; a < m; ++a) yhat[a] = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])].measure(d_);
   scratch_ = d_;
   if (!integ_->conform_to_independent(scratch_, &R_)) throw std::runtime_error(name() + ": the estimate does not assemble");
-  Eigen::VectorXd up(m), down(m);
-  auto measure_all = [&](Eigen::VectorXd& out) {
-    for (Eigen::Index a = 0; a < m; ++a) out[a] = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])].measure(scratch_);
-  };
-  for (int k = 0; k < nz_; ++k) {
-    const int i = z[static_cast<size_t>(k)];
-    // Positions: central differences through the position and velocity problems (the
-    // velocities move with z at fixed zd); the step 1e-6 leaves errors ~1e-12.
-    const double eps = 1e-6 * std::max(1.0, std::abs(d_.q[i]));
-    for (int s = 0; s < 2; ++s) {
-      scratch_ = d_;
-      scratch_.q[i] += s == 0 ? eps : -eps;
-      if (!integ_->conform_to_independent(scratch_, nullptr))
-        throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
-      measure_all(s == 0 ? up : down);
+  bool velocities = false;
+  for (int w : which) velocities = velocities || sensors_[static_cast<size_t>(w)].reads_velocities();
+  if (velocities) {
+    V_.resize(n, nz_);
+    for (int k = 0; k < nz_; ++k) {
+      const int i = z[static_cast<size_t>(k)];
+      const double eps = 1e-6 * std::max(1.0, std::abs(d_.q[i]));
+      for (int s = 0; s < 2; ++s) {
+        scratch_ = d_;
+        scratch_.q[i] += s == 0 ? eps : -eps;
+        if (!integ_->conform_to_independent(scratch_, nullptr))
+          throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
+        if (s == 0)
+          V_.col(k) = scratch_.qd;
+        else
+          V_.col(k) = (V_.col(k) - scratch_.qd) / (2.0 * eps);
+      }
     }
-    H.col(k) = (up - down) / (2.0 * eps);
-    const double epsv = 1e-6 * std::max(1.0, std::abs(d_.qd[i]));
-    for (int s = 0; s < 2; ++s) {
-      scratch_ = d_;
-      scratch_.qd += (s == 0 ? epsv : -epsv) * R_.col(k);
-      measure_all(s == 0 ? up : down);
+  }
+  hq_.resize(n);
+  hqd_.resize(n);
+  hqdd_.resize(n);
+  for (Eigen::Index a = 0; a < m; ++a) {
+    const Sensor& s = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])];
+    yhat[a] = s.measure(d_);
+    s.gradients(d_, hq_.data(), hqd_.data(), hqdd_.data());
+    H.row(a).head(nz_) = hq_.transpose() * R_;
+    if (s.reads_velocities()) {
+      H.row(a).head(nz_) += hqd_.transpose() * V_;
+      H.row(a).tail(nz_) = hqd_.transpose() * R_;
     }
-    H.col(nz_ + k) = (up - down) / (2.0 * epsv);
   }
 }
 

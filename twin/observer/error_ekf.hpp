@@ -17,11 +17,10 @@ class ErrorEkf final : public Filter {
 
  private:
   void propagate(double h) override;
-  // H numerically: positions by central differences through the position and velocity
-  // problems, velocities along R (qd = R zd + s_v is linear in zd).
   void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) override;
   mbs::Data scratch_;
-  Eigen::MatrixXd R_;
+  Eigen::MatrixXd R_, V_;
+  Eigen::VectorXd hq_, hqd_, hqdd_;
 };
 
 }  // namespace twin::observer
