@@ -35,8 +35,8 @@ mbs::IntegratorOptions matrix_r() {
 
 // The filter's model: gravity 1 m/s^2 short, the crank angles started pi/16 off.
 std::shared_ptr<const mbs::Model> wrong_model(const char* file, const std::vector<std::string>& cranks,
-                                              const std::vector<std::string>& nominal) {
-  std::vector<std::string> set = {"gravity=[0, -8.81]"};
+                                              const std::vector<std::string>& nominal, const char* gravity) {
+  std::vector<std::string> set = {std::string("gravity=[0, -") + gravity + "]"};
   for (size_t k = 0; k < cranks.size(); ++k)
     set.push_back("coordinates." + cranks[k] + ".initial=" + nominal[k] + " + pi/16");
   return std::make_shared<const mbs::Model>(models::load_model(model_path(file), set));
@@ -48,19 +48,24 @@ struct Result {
 };
 
 Result run(observer::FilterKind kind, const char* file, const std::vector<std::string>& cranks,
-           const std::vector<std::string>& nominal, const std::vector<SensorSpec>& sensors, int every, double psd) {
+           const std::vector<std::string>& nominal, const std::vector<SensorSpec>& sensors, int every, double psd,
+           double force_psd = 0.0, const char* gravity = "8.81") {
   auto truth = std::make_shared<const mbs::Model>(models::load_model(model_path(file)));
   const observer::TruthRun tr = observer::simulate_truth(truth, sensors, matrix_r(), kDt, kDuration, every, 42);
-  auto wrong = wrong_model(file, cranks, nominal);
+  auto wrong = wrong_model(file, cranks, nominal, gravity);
   observer::FilterOptions fo;
   fo.integrator = matrix_r();
   fo.dt = kDt;
   fo.acceleration_psd = psd;
+  fo.force_estimation = force_psd > 0.0;
+  fo.force_psd = force_psd;
   auto filter = observer::make_filter(kind, wrong, sensors, fo);
   observer::Filter& ekf = *filter;
   const int nz = static_cast<int>(cranks.size());
-  Eigen::VectorXd sigma0(2 * nz);
-  sigma0 << Eigen::VectorXd::Constant(nz, kPi / 16), Eigen::VectorXd::Constant(nz, 0.1);
+  const int order = fo.force_estimation ? 3 : 2;
+  Eigen::VectorXd sigma0(order * nz);
+  sigma0 << Eigen::VectorXd::Constant(nz, kPi / 16), Eigen::VectorXd::Constant(nz, 0.1),
+      Eigen::VectorXd::Constant((order - 2) * nz, 10.0);
   ekf.initialize(mbs::Data(*wrong), sigma0);
   auto open = mbs::make_integrator(wrong, matrix_r());
   mbs::Data od(*wrong);
@@ -121,6 +126,21 @@ SensorSpec gyroscope(const char* name, const char* body) {
 // mean NIS per measurement on the encoder scenario is nearest 1 among 0.01, 0.03, 0.1, ...
 // 10 (rad/s^2)^2 s: four-bar 1.003 at 0.1, five-bar 0.977 at 1 (1.040 at 0.3). Held for
 // that mechanism's other scenarios. TWIN_PSD overrides it, for sweeps.
+// An accelerometer at a crank's tip, along the crank's normal (basis vector 1 of the
+// bar's frame: the tangential direction, which reads the crank's angular acceleration).
+// It reads against the site's gravity, 9.81 m/s^2, not the filter model's wrong 8.81.
+SensorSpec accelerometer(const char* name, const char* body, double tip) {
+  SensorSpec s;
+  s.name = name;
+  s.kind = SensorKind::accelerometer;
+  s.body = body;
+  s.at = mbs::Vec3(tip, 0.0, 0.0);
+  s.axis = 1;
+  s.sigma = 5.638e-2;
+  s.gravity = mbs::Vec3(0.0, -9.81, 0.0);
+  return s;
+}
+
 double psd(double chosen) {
   const char* p = std::getenv("TWIN_PSD");
   return p ? std::atof(p) : chosen;
@@ -193,6 +213,23 @@ TEST_P(ObserverBenchmark, FiveBarTwoCrankGyros) {
   }
 }
 
+// Accelerometers read the accelerations of the filter model's dynamics. With the right
+// gravity and the cranks started pi/16 off, the angles are found from them. (With the
+// benchmark's gravity 8.81, the model's accelerations miss the measured ones by about 20
+// sigma and no filter holds: docs/observers.md.)
+TEST_P(ObserverBenchmark, FiveBarCrankTipAccelerometersRightGravity) {
+  const observer::FilterKind kind = GetParam();
+  // crank_a runs A -> P1 (tip at 1 along its frame), crank_b P3 -> B (tip at its origin).
+  const Result r = run(kind, "five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"},
+                       {accelerometer("tip_a", "crank_a", 1.0), accelerometer("tip_b", "crank_b", 0.0)}, 1, psd(kFiveBarPsd),
+                       0.0, "9.81");
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT(r.filter[k].position, 0.1 * r.open_loop[k].position);
+    EXPECT_LT(r.filter[k].velocity, 0.1 * r.open_loop[k].velocity);
+    EXPECT_LT(r.filter[k].position, 1.0 * kDeg);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Filters, ObserverBenchmark,
                          ::testing::Values(observer::FilterKind::error_ekf, observer::FilterKind::ukf, observer::FilterKind::ssukf),
                          [](const ::testing::TestParamInfo<observer::FilterKind>& i) {
@@ -200,5 +237,59 @@ INSTANTIATE_TEST_SUITE_P(Filters, ObserverBenchmark,
                                               : i.param == observer::FilterKind::ukf     ? "UKF"
                                                                                           : "SSUKF");
                          });
+
+// Force estimation (errorEKF): the accelerations join the state and their corrections
+// become generalized forces. What the filter's model misses is known here: the gravity
+// force of 1 m/s^2, R^T (Q_g(9.81) - Q_g(8.81)) on the independent coordinates, which
+// turns with the cranks. Encoders alone see accelerations too weakly (a 5 ms step moves
+// the angle by 1e-4 rad for 10 rad/s^2, against a sigma of 0.017): with the crank
+// gyroscopes too, the estimate must find more than half of it (RMS of the difference
+// below 0.6 of the force's), the angles as good as without. Noise densities from a sweep
+// over 1e-4 ... 1 and 1 ... 1e6 (docs/observers.md): 0.01 and 1e4.
+TEST(ObserverForceEstimation, FiveBarEncodersFindTheMissingGravityForce) {
+  auto truth = std::make_shared<const mbs::Model>(models::load_model(model_path("five_bar.yaml")));
+  const std::vector<SensorSpec> sensors = {encoder("crank_a", "theta1"), encoder("crank_b", "theta2"),
+                                           gyroscope("crank_a", "crank_a"), gyroscope("crank_b", "crank_b")};
+  const observer::TruthRun tr = observer::simulate_truth(truth, sensors, matrix_r(), kDt, kDuration, 1, 42);
+  auto wrong = wrong_model("five_bar.yaml", {"theta1", "theta2"}, {"0", "pi"}, "8.81");
+  observer::FilterOptions fo;
+  fo.integrator = matrix_r();
+  fo.dt = kDt;
+  fo.acceleration_psd = std::getenv("TWIN_PSD") ? std::atof(std::getenv("TWIN_PSD")) : 0.01;
+  fo.force_estimation = true;
+  fo.force_psd = std::getenv("TWIN_FPSD") ? std::atof(std::getenv("TWIN_FPSD")) : 1e4;
+  observer::ErrorEkf ekf(wrong, sensors, fo);
+  Eigen::VectorXd sigma0(6);
+  sigma0 << kPi / 16, kPi / 16, 0.1, 0.1, 10.0, 10.0;
+  ekf.initialize(mbs::Data(*wrong), sigma0);
+  auto kin = mbs::make_integrator(wrong, matrix_r());
+  mbs::Data k(*wrong);
+  kin->initialize(k);
+  const Eigen::VectorXd dQ = truth->gravity_force - wrong->gravity_force;
+  const auto& z = ekf.independent();
+  double err2 = 0.0, ref2 = 0.0, angle2 = 0.0;
+  long n = 0;
+  for (size_t i = 1; i < tr.t.size(); ++i) {
+    ekf.predict_to(tr.t[i]);
+    ekf.correct(tr.readings[i]);
+    angle2 += std::pow(ekf.estimate().q[z[0]] - tr.q[i][z[0]], 2);
+    if (tr.t[i] < 2.0) continue;  // (the first 2 s: the filter finds the force)
+    k = ekf.estimate();
+    Eigen::MatrixXd R;
+    ASSERT_TRUE(kin->conform_to_independent(k, &R));
+    const Eigen::VectorXd missing = R.transpose() * dQ;
+    for (size_t c = 0; c < z.size(); ++c) {
+      err2 += std::pow(ekf.applied_force()[z[c]] - missing[static_cast<Eigen::Index>(c)], 2);
+      ref2 += std::pow(missing[static_cast<Eigen::Index>(c)], 2);
+    }
+    ++n;
+  }
+  const double relative = std::sqrt(err2 / ref2), angle = std::sqrt(angle2 / static_cast<double>(tr.t.size() - 1));
+  std::printf("force estimation: missing generalized force found to %.3f (RMS relative, after 2 s); crank angle RMSE %.5f rad\n",
+              relative, angle);
+  EXPECT_LT(relative, 0.6);
+  EXPECT_LT(angle, 1.0 * kDeg);
+  EXPECT_EQ(ekf.counts().failed, 0) << ekf.last_problem();
+}
 
 }  // namespace

@@ -18,6 +18,9 @@ struct Data {
   Eigen::VectorXd input_value, input_rate, input_accel;
   // The force elements' own states (Force::state_size), advanced by each converged step.
   Eigen::VectorXd force_state;
+  // Generalized forces added to the model's (nq), or empty for none: an observer's
+  // estimate of what the model's forces miss (twin/observer, force estimation).
+  Eigen::VectorXd applied_force;
 
   Data() = default;
   explicit Data(const Model& m);  // q0, qd0, zero accelerations and multipliers

@@ -43,6 +43,8 @@ struct EvalContext {
   // element with state answers its steady value).
   const double* force_state = nullptr;
   double dt = 0.0;
+  // Data::applied_force (nq), added to Q by the System; null: none.
+  const double* applied_force = nullptr;
   // cos and sin of coordinate i.
   void cos_sin(int i, double& c, double& s) const {
     const double th = q[i];

@@ -16,6 +16,10 @@ class FormulationBase : public Integrator {
   FormulationBase(std::shared_ptr<const Model> m, const IntegratorOptions& o);
   void initialize(Data& d) override;
   std::string solver_name() const override { return sys_.solver_name(); }
+  void solve_dynamics(Data& d) override {
+    step_dt_ = 0.0;
+    solve_accelerations(d);
+  }
 
   // Kinematic problems (also usable on their own):
   // positions: Gauss-Newton on Phi(q, t) = 0 keeping the model's given coordinates;

@@ -85,6 +85,10 @@ class Integrator {
   // R given, writes R = dq/dz (nq x nz) there. False when the position problem does not
   // converge (d is then left as it was). Matrix-R only: the others throw std::logic_error.
   virtual bool conform_to_independent(Data& d, Eigen::MatrixXd* R);
+  // The accelerations (and multipliers) of the equations of motion at d.q, d.qd, d.t:
+  // what an accelerometer reads at a state an observer made up (a sigma point, a
+  // perturbed state), whose d.qdd came from the kinematics. d must be consistent.
+  virtual void solve_dynamics(Data& d) = 0;
 
  protected:
   Integrator(std::shared_ptr<const Model> m, IntegratorOptions o)

@@ -194,6 +194,7 @@ EvalContext System::context(const Data& d, const double* q, const double* qd, do
   x.qdd = d.qdd.size() ? d.qdd.data() : nullptr;
   x.trig = trig_.data();
   if (d.force_state.size()) x.force_state = d.force_state.data();
+  if (d.applied_force.size() == m_.nq) x.applied_force = d.applied_force.data();
   if (d.input_value.size()) {
     x.input_value = d.input_value.data();
     x.input_rate = d.input_rate.data();
@@ -325,6 +326,7 @@ void System::eval_jdot(const EvalContext& x) {
 
 void System::eval_forces(const EvalContext& x, bool tangents) {
   Q = m_.gravity_force;
+  if (x.applied_force) Q += Eigen::Map<const Eigen::VectorXd>(x.applied_force, m_.nq);
   if (m_.forces.empty()) return;
   std::fill(Qf_.begin(), Qf_.end(), 0.0);
   if (tangents) {

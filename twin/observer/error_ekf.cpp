@@ -13,14 +13,23 @@ void ErrorEkf::propagate(double h) {
   const mbs::StepReport rep = integ_->step(d_, h);
   if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
   ++counts_.steps;
-  // F = [I, h I; 0, I]: P <- F P F^T + Q, blockwise.
-  const Eigen::Index n = nz_;
-  const Eigen::MatrixXd Pzv = P_.topRightCorner(n, n), Pvv = P_.bottomRightCorner(n, n);
-  Eigen::MatrixXd nzz = P_.topLeftCorner(n, n) + h * (Pzv + Pzv.transpose()) + h * h * Pvv;
-  const Eigen::MatrixXd nzv = Pzv + h * Pvv;
-  P_.topLeftCorner(n, n) = 0.5 * (nzz + nzz.transpose());
-  P_.topRightCorner(n, n) = nzv;
-  P_.bottomLeftCorner(n, n) = nzv.transpose();
+  // F = [I, h I; 0, I] (with force estimation [I, h I, h^2/2 I; 0, I, h I; 0, 0, I]):
+  // P <- F P F^T + Q.
+  const Eigen::Index n = nz_, L = state_size();
+  if (F_.rows() != L) {
+    F_ = Eigen::MatrixXd::Identity(L, L);
+    Ft_ = F_;
+  }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    F_(k, n + k) = h;
+    if (order_ == 3) {
+      F_(n + k, 2 * n + k) = h;
+      F_(k, 2 * n + k) = 0.5 * h * h;
+    }
+  }
+  Ft_.noalias() = F_ * P_;
+  P_.noalias() = Ft_ * F_.transpose();
+  P_ = 0.5 * (P_ + P_.transpose());
   add_plant_noise(h, P_);
 }
 
@@ -32,7 +41,7 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
   // the position and velocity problems, only when a sensor reads velocities.
   const auto& z = integ_->independent();
   const Eigen::Index m = static_cast<Eigen::Index>(which.size()), n = model_->nq;
-  H = Eigen::MatrixXd::Zero(m, 2 * nz_);
+  H = Eigen::MatrixXd::Zero(m, state_size());
   yhat.resize(m);
   scratch_ = d_;
   if (!integ_->conform_to_independent(scratch_, &R_)) throw std::runtime_error(name() + ": the estimate does not assemble");
@@ -58,8 +67,13 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
   hq_.resize(n);
   hqd_.resize(n);
   hqdd_.resize(n);
+  bool accelerations = false;
   for (Eigen::Index a = 0; a < m; ++a) {
     const Sensor& s = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])];
+    if (s.reads_accelerations()) {
+      accelerations = true;  // (rows below)
+      continue;
+    }
     yhat[a] = s.measure(d_);
     s.gradients(d_, hq_.data(), hqd_.data(), hqdd_.data());
     H.row(a).head(nz_) = hq_.transpose() * R_;
@@ -68,6 +82,42 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
       H.row(a).tail(nz_) = hqd_.transpose() * R_;
     }
   }
+  if (accelerations) acceleration_rows(which, H, yhat);
+}
+
+void ErrorEkf::acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) {
+  // An accelerometer reads the accelerations of the dynamics, which depend on z and zd
+  // through the equations of motion: central differences of the reading over states
+  // moved along each component of x, each assembled and its dynamics solved.
+  const Eigen::Index m = static_cast<Eigen::Index>(which.size());
+  auto rows = [&](const mbs::Data& d, Eigen::VectorXd& out) {
+    out.resize(m);
+    for (Eigen::Index a = 0; a < m; ++a) {
+      const Sensor& s = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])];
+      out[a] = s.reads_accelerations() ? s.measure(d) : 0.0;
+    }
+  };
+  scratch_ = d_;
+  complete(scratch_);
+  Eigen::VectorXd y0, up, down;
+  rows(scratch_, y0);
+  Eigen::VectorXd x(state_size()), dx = Eigen::VectorXd::Zero(state_size());
+  read_x(d_, x);
+  for (int j = 0; j < state_size(); ++j) {
+    const double eps = 1e-6 * std::max(1.0, std::abs(x[j]));
+    for (int s = 0; s < 2; ++s) {
+      scratch_ = d_;
+      dx[j] = s == 0 ? eps : -eps;
+      if (!move(scratch_, dx)) throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
+      complete(scratch_);
+      rows(scratch_, s == 0 ? up : down);
+    }
+    dx[j] = 0.0;
+    for (Eigen::Index a = 0; a < m; ++a)
+      if (sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])].reads_accelerations()) H(a, j) = (up[a] - down[a]) / (2.0 * eps);
+  }
+  for (Eigen::Index a = 0; a < m; ++a)
+    if (sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])].reads_accelerations()) yhat[a] = y0[a];
 }
 
 }  // namespace twin::observer

@@ -18,8 +18,9 @@ class ErrorEkf final : public Filter {
  private:
   void propagate(double h) override;
   void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) override;
+  void acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat);
   mbs::Data scratch_;
-  Eigen::MatrixXd R_, V_;
+  Eigen::MatrixXd R_, V_, F_, Ft_;
   Eigen::VectorXd hq_, hqd_, hqdd_;
 };
 

@@ -14,12 +14,11 @@ Filter::Filter(std::shared_ptr<const mbs::Model> model, const std::vector<Sensor
   if (!(o.dt > 0.0)) throw std::invalid_argument("filter: dt must be positive");
   if (!(o.acceleration_psd >= 0.0)) throw std::invalid_argument("filter: acceleration_psd must be >= 0");
   for (const auto& s : sensors) {
-    // A sigma point or a perturbed state has the accelerations of the kinematics, not of
-    // the dynamics: an accelerometer needs them from the equations of motion.
-    if (s.kind == SensorKind::accelerometer)
-      throw std::invalid_argument("sensor '" + s.name + "': the filters do not take accelerometers yet (their readings need the accelerations of the dynamics)");
     sensors_.emplace_back(*model_, s);
+    reads_accelerations_ = reads_accelerations_ || sensors_.back().reads_accelerations();
   }
+  if (o.force_estimation && !(o.force_psd > 0.0)) throw std::invalid_argument("filter: force_psd must be positive with force estimation");
+  order_ = o.force_estimation ? 3 : 2;
   integ_ = mbs::make_integrator(model_, o.integrator);
 }
 
@@ -27,12 +26,13 @@ void Filter::initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0) {
   d_ = d0;
   integ_->initialize(d_);
   nz_ = static_cast<int>(integ_->independent().size());
-  if (sigma0.size() != 2 * nz_) {
+  if (sigma0.size() != order_ * nz_) {
     std::ostringstream os;
-    os << name() << ": " << sigma0.size() << " initial standard deviations for " << 2 * nz_ << " states (z and zd of "
-       << nz_ << " independent coordinates)";
+    os << name() << ": " << sigma0.size() << " initial standard deviations for " << order_ * nz_ << " states (z, zd"
+       << (order_ == 3 ? ", zdd" : "") << " of " << nz_ << " independent coordinates)";
     throw std::invalid_argument(os.str());
   }
+  if (order_ == 3) d_.applied_force = Eigen::VectorXd::Zero(model_->nq);
   P_ = sigma0.array().square().matrix().asDiagonal();
   saved_ = d_;
   counts_ = FilterCounts{};
@@ -41,12 +41,21 @@ void Filter::initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0) {
 
 void Filter::add_plant_noise(double h, Eigen::MatrixXd& P) const {
   const double q = options_.acceleration_psd;
+  const double h2 = h * h, h3 = h2 * h;
   for (int k = 0; k < nz_; ++k) {
-    P(k, k) += q * h * h * h / 3.0;
-    P(k, nz_ + k) += q * h * h / 2.0;
-    P(nz_ + k, k) += q * h * h / 2.0;
+    P(k, k) += q * h3 / 3.0;
+    P(k, nz_ + k) += q * h2 / 2.0;
+    P(nz_ + k, k) += q * h2 / 2.0;
     P(nz_ + k, nz_ + k) += q * h;
   }
+  if (order_ < 3) return;
+  // White jerk of density j on (z, zd, zdd): j [h^5/20, h^4/8, h^3/6; h^4/8, h^3/3, h^2/2;
+  // h^3/6, h^2/2, h].
+  const double j = options_.force_psd;
+  const double c[3][3] = {{h3 * h2 / 20.0, h2 * h2 / 8.0, h3 / 6.0}, {h2 * h2 / 8.0, h3 / 3.0, h2 / 2.0}, {h3 / 6.0, h2 / 2.0, h}};
+  for (int k = 0; k < nz_; ++k)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) P(a * nz_ + k, b * nz_ + k) += j * c[a][b];
 }
 
 void Filter::read_x(const mbs::Data& d, Eigen::Ref<Eigen::VectorXd> x) const {
@@ -54,16 +63,35 @@ void Filter::read_x(const mbs::Data& d, Eigen::Ref<Eigen::VectorXd> x) const {
   for (int k = 0; k < nz_; ++k) {
     x[k] = d.q[z[static_cast<size_t>(k)]];
     x[nz_ + k] = d.qd[z[static_cast<size_t>(k)]];
+    if (order_ == 3) x[2 * nz_ + k] = d.qdd[z[static_cast<size_t>(k)]];
   }
 }
 
-bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx) {
+void Filter::complete(mbs::Data& d) {
+  // (With force estimation the accelerations are part of the state: kept.)
+  if (reads_accelerations_ && order_ == 2) integ_->solve_dynamics(d);
+}
+
+bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R) {
   const auto& z = integ_->independent();
   for (int k = 0; k < nz_; ++k) {
     d.q[z[static_cast<size_t>(k)]] += dx[k];
     d.qd[z[static_cast<size_t>(k)]] += dx[nz_ + k];
+    if (order_ == 3) d.qdd[z[static_cast<size_t>(k)]] += dx[2 * nz_ + k];
   }
-  return integ_->conform_to_independent(d, nullptr);
+  return integ_->conform_to_independent(d, R);
+}
+
+void Filter::apply_force_change(mbs::Data& d, const Eigen::VectorXd& dzdd, const Eigen::MatrixXd& R) const {
+  // M R by the model's mass blocks (the inertial force elements' share is left out).
+  Eigen::MatrixXd MR = Eigen::MatrixXd::Zero(model_->nq, nz_);
+  for (const auto& b : model_->mass)
+    for (size_t a = 0; a < b.dofs.size(); ++a)
+      for (size_t c = 0; c < b.dofs.size(); ++c)
+        MR.row(b.dofs[a]) += b.M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c)) * R.row(b.dofs[c]);
+  const Eigen::VectorXd f = R.transpose() * (MR * dzdd);
+  const auto& z = integ_->independent();
+  for (int k = 0; k < nz_; ++k) d.applied_force[z[static_cast<size_t>(k)]] += f[k];
 }
 
 void Filter::predict_to(double t) {
@@ -110,12 +138,13 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
   counts_.gated += last_.gated;
   if (last_.used == 0) return last_;
   saved_ = d_;
-  if (!move(d_, dx)) {
+  if (!move(d_, dx, order_ == 3 ? &corrected_R_ : nullptr)) {
     d_ = saved_;
     ++counts_.failed;
     problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";
     return last_;
   }
+  if (order_ == 3) apply_force_change(d_, dx.tail(nz_), corrected_R_);
   P_ = P;
   ++counts_.updates;
   counts_.measurements += last_.used;

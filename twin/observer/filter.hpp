@@ -26,6 +26,14 @@ struct FilterOptions {
   // Each measurement whose own NIS exceeds this is gated out (0: no gate);
   // chi_square_quantile(0.9999, 1) = 15.1 gates one in 10^4 good samples.
   double gate = 0.0;
+  // Force estimation: the independent accelerations join the state, x = [z; zd; zdd],
+  // as a random walk (white jerk of spectral density force_psd, (unit/s^3)^2 s); each
+  // correction of zdd becomes a generalized force on the independent coordinates,
+  // M_bar dzdd with M_bar = R^T M R, added to the model's forces from then on
+  // (Data::applied_force: the estimate of what the model's forces miss). Accelerometers
+  // then read the estimated accelerations instead of the model's dynamics.
+  bool force_estimation = false;
+  double force_psd = 1e3;
 };
 
 struct FilterCounts {
@@ -44,7 +52,8 @@ class Filter {
   virtual std::string name() const = 0;  // "errorEKF", "UKF", "SSUKF"
 
   // Starts from d0 (assembled as the integrator's initialize() does), with the standard
-  // deviations of the independent coordinates and velocities (2 nz: z first).
+  // deviations of the independent coordinates, velocities (and accelerations, with force
+  // estimation): state_size() values, z first.
   void initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0);
   // Predicts the estimate to time t in steps of at most options().dt. Throws
   // std::runtime_error with the integrator's message when a step fails.
@@ -61,7 +70,10 @@ class Filter {
   const FilterCounts& counts() const { return counts_; }
   const std::string& last_problem() const { return problem_; }
   const FilterOptions& options() const { return options_; }
-  int state_size() const { return 2 * nz_; }
+  int state_size() const { return order_ * nz_; }  // (after initialize())
+  int independent_count() const { return nz_; }
+  // With force estimation: the estimated generalized forces (nq; zero without).
+  const Eigen::VectorXd& applied_force() const { return d_.applied_force; }
 
  protected:
   // Throws std::invalid_argument on a sensor that does not fit the model, or when the
@@ -78,7 +90,16 @@ class Filter {
   // z and zd of a state.
   void read_x(const mbs::Data& d, Eigen::Ref<Eigen::VectorXd> x) const;
   // Moves d by dx in z and zd and makes it consistent; false when it does not assemble.
-  bool move(mbs::Data& d, const Eigen::VectorXd& dx);
+  // Its accelerations are then those of the kinematics (zdd kept): complete() gives it
+  // those of the dynamics, which accelerometers read, when any sensor needs them.
+  // With R given, it gets dq/dz at the moved state.
+  bool move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R = nullptr);
+  void complete(mbs::Data& d);
+  // Force estimation: d.applied_force += B^T R^T M R dzdd (B selects z), the force on the
+  // independent coordinates that changes their accelerations by dzdd; R at d.
+  void apply_force_change(mbs::Data& d, const Eigen::VectorXd& dzdd, const Eigen::MatrixXd& R) const;
+  bool reads_accelerations_ = false;  // some sensor is an accelerometer
+  int order_ = 2;  // state blocks: z, zd (and zdd with force estimation)
 
   std::shared_ptr<const mbs::Model> model_;
   FilterOptions options_;
@@ -93,6 +114,7 @@ class Filter {
  private:
   UpdateOutcome last_;
   mbs::Data saved_;
+  Eigen::MatrixXd corrected_R_;  // dq/dz at the corrected estimate (force estimation)
 };
 
 enum class FilterKind { error_ekf, ukf, ssukf };

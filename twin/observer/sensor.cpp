@@ -59,6 +59,7 @@ Sensor::Sensor(const mbs::Model& m, const SensorSpec& spec) : m_(&m), spec_(spec
     std::sort(support_.begin(), support_.end());
     support_.erase(std::unique(support_.begin(), support_.end()), support_.end());
   }
+  gravity_ = spec.gravity.allFinite() ? spec.gravity : m.gravity;
   xq_ = xqd_ = xqdd_ = Eigen::VectorXd::Zero(m.nq);
 }
 
@@ -86,7 +87,7 @@ double Sensor::h(const double* q, const double* qd, const double* qdd) const {
       mbs::Vec3 a = body_->origin.rate(qdd);
       for (size_t k = 0; k < body_->basis.size() && k < 3; ++k) a += spec_.at[static_cast<Eigen::Index>(k)] * body_->basis[k].rate(qdd);
       const mbs::Vec3 axis = body_->basis[static_cast<size_t>(spec_.axis)].value(q).normalized();
-      return (a - m.gravity).dot(axis);
+      return (a - gravity_).dot(axis);
     }
     case SensorKind::position: {
       mbs::Vec3 p = body_->origin.value(q);

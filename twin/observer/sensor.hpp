@@ -4,6 +4,7 @@
 // gradients (finite differences over the few coordinates it depends on: an encoder reads
 // one, a body sensor the coordinates of its body's frame).
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,11 @@ struct SensorSpec {
   int axis = 0;            // body axis (gyroscope 3D, accelerometer) or world axis (position): 0, 1, 2
   double sigma = 0.0;      // standard deviation of the noise, SI units
   double rate = 0.0;       // Hz; 0: one sample per filter step
+  // Accelerometer: the gravity it reads against, m/s^2 in world axes; NaN (default): the
+  // model's. The local gravity is a fact of the site the sensor is in; a model whose
+  // gravity is off (the observer benchmark's model error) should not pass that error to
+  // the sensor model too.
+  mbs::Vec3 gravity = mbs::Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 
 // A sensor compiled against a model. Construction checks the spec (unknown body or
@@ -57,6 +63,7 @@ class Sensor {
   SensorSpec spec_;
   int coord_ = -1;
   const mbs::BodyInfo* body_ = nullptr;
+  mbs::Vec3 gravity_ = mbs::Vec3::Zero();  // accelerometer
   std::vector<int> support_;
   mutable Eigen::VectorXd xq_, xqd_, xqdd_;  // perturbed copies for gradients()
 };

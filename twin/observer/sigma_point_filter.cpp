@@ -48,10 +48,10 @@ SigmaPointFilter::SigmaPointFilter(std::shared_ptr<const mbs::Model> model, cons
     : Filter(std::move(model), sensors, o), kind_(kind), w0_(w0) {}
 
 void SigmaPointFilter::ensure_points() {
-  if (U_.rows() == 2 * nz_) return;
-  unit_sigma_points(kind_, 2 * nz_, w0_, U_, wm_, wc_);
+  if (U_.rows() == state_size()) return;
+  unit_sigma_points(kind_, state_size(), w0_, U_, wm_, wc_);
   points_.assign(static_cast<size_t>(U_.cols()), d_);
-  X_ = Eigen::MatrixXd::Zero(2 * nz_, U_.cols());
+  X_ = Eigen::MatrixXd::Zero(state_size(), U_.cols());
 }
 
 Eigen::MatrixXd SigmaPointFilter::sqrt_covariance() {
@@ -71,8 +71,13 @@ void SigmaPointFilter::propagate(double h) {
   for (Eigen::Index i = 0; i < N; ++i) {
     mbs::Data& p = points_[static_cast<size_t>(i)];
     p = d_;
-    if (i > 0 && !move(p, S * U_.col(i)))
-      throw std::runtime_error(name() + ": sigma point " + std::to_string(i) + " does not assemble at t = " + std::to_string(d_.t) + " s");
+    if (i > 0) {
+      if (!move(p, S * U_.col(i), order_ == 3 ? &R_ : nullptr))
+        throw std::runtime_error(name() + ": sigma point " + std::to_string(i) + " does not assemble at t = " + std::to_string(d_.t) + " s");
+      // With force estimation, the point's accelerations are held through the step by the
+      // force that makes them (the random walk lives in the force, not in the model).
+      if (order_ == 3) apply_force_change(p, (S * U_.col(i)).tail(nz_), R_);
+    }
     const mbs::StepReport rep = integ_->step(p, h);
     if (!rep.converged) throw std::runtime_error(name() + " prediction of sigma point " + std::to_string(i) + ": " + rep.message);
     ++counts_.steps;
@@ -85,9 +90,12 @@ void SigmaPointFilter::propagate(double h) {
   add_plant_noise(h, P_);
   // The estimate: the centre point (the old estimate, propagated) moved to the mean.
   d_ = points_[0];
-  Eigen::VectorXd x0(2 * nz_);
+  Eigen::VectorXd x0(state_size());
   read_x(d_, x0);
-  if (!move(d_, mean - x0)) throw std::runtime_error(name() + ": the predicted mean does not assemble at t = " + std::to_string(d_.t) + " s");
+  const Eigen::VectorXd shift = mean - x0;
+  if (!move(d_, shift, order_ == 3 ? &R_ : nullptr))
+    throw std::runtime_error(name() + ": the predicted mean does not assemble at t = " + std::to_string(d_.t) + " s");
+  if (order_ == 3) apply_force_change(d_, shift.tail(nz_), R_);
 }
 
 void SigmaPointFilter::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) {
@@ -100,6 +108,7 @@ void SigmaPointFilter::linearize(const std::vector<int>& which, Eigen::MatrixXd&
     p = d_;
     if (i > 0 && !move(p, S * U_.col(i)))
       throw std::runtime_error(name() + ": sigma point " + std::to_string(i) + " does not assemble at t = " + std::to_string(d_.t) + " s");
+    complete(p);
     for (Eigen::Index a = 0; a < m; ++a) Y(a, i) = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])].measure(p);
   }
   yhat = Y * wm_;
