@@ -71,9 +71,13 @@ void run(benchmark::State& state, observer::FilterKind kind, const Case& c) {
 }  // namespace
 
 BENCHMARK_CAPTURE(run, FiveBarErrorEkf, twin::observer::FilterKind::error_ekf, five_bar())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(run, FiveBarEkf, twin::observer::FilterKind::ekf, five_bar())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(run, FiveBarCdEkf, twin::observer::FilterKind::cd_ekf, five_bar())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run, FiveBarSsukf, twin::observer::FilterKind::ssukf, five_bar())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run, FiveBarUkf, twin::observer::FilterKind::ukf, five_bar())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run, FourBarErrorEkf, twin::observer::FilterKind::error_ekf, four_bar())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(run, FourBarEkf, twin::observer::FilterKind::ekf, four_bar())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(run, FourBarCdEkf, twin::observer::FilterKind::cd_ekf, four_bar())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run, FourBarSsukf, twin::observer::FilterKind::ssukf, four_bar())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run, FourBarUkf, twin::observer::FilterKind::ukf, four_bar())->Unit(benchmark::kMicrosecond);
 

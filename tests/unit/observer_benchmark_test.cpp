@@ -231,11 +231,17 @@ TEST_P(ObserverBenchmark, FiveBarCrankTipAccelerometersRightGravity) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Filters, ObserverBenchmark,
-                         ::testing::Values(observer::FilterKind::error_ekf, observer::FilterKind::ukf, observer::FilterKind::ssukf),
+                         ::testing::Values(observer::FilterKind::error_ekf, observer::FilterKind::ekf,
+                                           observer::FilterKind::cd_ekf, observer::FilterKind::ukf, observer::FilterKind::ssukf),
                          [](const ::testing::TestParamInfo<observer::FilterKind>& i) {
-                           return std::string(i.param == observer::FilterKind::error_ekf ? "errorEKF"
-                                              : i.param == observer::FilterKind::ukf     ? "UKF"
-                                                                                          : "SSUKF");
+                           switch (i.param) {
+                             case observer::FilterKind::error_ekf: return std::string("errorEKF");
+                             case observer::FilterKind::ekf: return std::string("EKF");
+                             case observer::FilterKind::cd_ekf: return std::string("CDEKF");
+                             case observer::FilterKind::ukf: return std::string("UKF");
+                             case observer::FilterKind::ssukf: return std::string("SSUKF");
+                           }
+                           return std::string("?");
                          });
 
 // Force estimation (errorEKF): the accelerations join the state and their corrections

@@ -120,4 +120,72 @@ void ErrorEkf::acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd&
     if (sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])].reads_accelerations()) yhat[a] = y0[a];
 }
 
+Ekf::Ekf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o, Form form)
+    : ErrorEkf(std::move(model), sensors, o), form_(form) {
+  if (o.force_estimation) throw std::invalid_argument("the EKF and CD-EKF have no force estimation (the errorEKF has)");
+}
+
+void Ekf::propagate(double h) {
+  const Eigen::Index L = state_size(), n = nz_;
+  Eigen::VectorXd x0(L), x1(L), xj(L), dx = Eigen::VectorXd::Zero(L);
+  read_x(d_, x0);
+  if (form_ == Form::discrete) {
+    base_ = d_;
+    mbs::StepReport rep = integ_->step(base_, h);
+    if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
+    ++counts_.steps;
+    read_x(base_, x1);
+    Fd_.resize(L, L);
+    for (Eigen::Index j = 0; j < L; ++j) {
+      // Forward differences: the step is smooth in its start where its Newton iteration
+      // takes the same path, and 1e-6 of the scale leaves F good to about 1e-6.
+      const double eps = 1e-6 * std::max(1.0, std::abs(x0[j]));
+      probe_ = d_;
+      dx[j] = eps;
+      if (!move(probe_, dx)) throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
+      dx[j] = 0.0;
+      rep = integ_->step(probe_, h);
+      if (!rep.converged) throw std::runtime_error(name() + " linearization: " + rep.message);
+      ++counts_.steps;
+      read_x(probe_, xj);
+      Fd_.col(j) = (xj - x1) / eps;
+    }
+    d_ = base_;
+    P_ = Fd_ * P_ * Fd_.transpose();
+    P_ = 0.5 * (P_ + P_.transpose());
+    add_plant_noise(h, P_);
+    return;
+  }
+  // Continuous-discrete: A at the start of the step.
+  A_ = Eigen::MatrixXd::Zero(L, L);
+  A_.topRightCorner(n, n).setIdentity();
+  const auto& z = integ_->independent();
+  for (Eigen::Index j = 0; j < L; ++j) {
+    const double eps = 1e-6 * std::max(1.0, std::abs(x0[j]));
+    Eigen::VectorXd up(n), down(n);
+    for (int s = 0; s < 2; ++s) {
+      probe_ = d_;
+      dx[j] = s == 0 ? eps : -eps;
+      if (!move(probe_, dx)) throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
+      integ_->solve_dynamics(probe_);
+      for (Eigen::Index k = 0; k < n; ++k) (s == 0 ? up : down)[k] = probe_.qdd[z[static_cast<size_t>(k)]];
+    }
+    dx[j] = 0.0;
+    A_.block(n, j, n, 1) = (up - down) / (2.0 * eps);
+  }
+  const mbs::StepReport rep = integ_->step(d_, h);
+  if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
+  ++counts_.steps;
+  // dP/dt = A P + P A^T + Qc, one RK4 step of h.
+  const double q = options_.acceleration_psd;
+  auto rate = [&](const Eigen::MatrixXd& P) {
+    Eigen::MatrixXd D = A_ * P + P * A_.transpose();
+    D.bottomRightCorner(n, n).diagonal().array() += q;
+    return D;
+  };
+  const Eigen::MatrixXd k1 = rate(P_), k2 = rate(P_ + 0.5 * h * k1), k3 = rate(P_ + 0.5 * h * k2), k4 = rate(P_ + h * k3);
+  P_ += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  P_ = 0.5 * (P_ + P_.transpose());
+}
+
 }  // namespace twin::observer

@@ -10,18 +10,40 @@
 
 namespace twin::observer {
 
-class ErrorEkf final : public Filter {
+class ErrorEkf : public Filter {
  public:
   ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o);
   std::string name() const override { return "errorEKF"; }
 
- private:
+ protected:
   void propagate(double h) override;
   void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) override;
   void acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat);
   mbs::Data scratch_;
   Eigen::MatrixXd R_, V_, F_, Ft_;
   Eigen::VectorXd hq_, hqd_, hqdd_;
+};
+
+// The extended Kalman filters on x = [z; zd] with the dynamics linearized, sharing the
+// errorEKF's measurement Jacobian:
+//  - discrete (EKF): F = dx(t + h)/dx(t) of the multibody step itself, by forward
+//    differences (2 nz + 1 steps per prediction);
+//  - continuous-discrete (CD-EKF, the seed's form): A = [0, I; dzdd/dz, dzdd/dzd] of the
+//    equations of motion at the start of the step (central differences, 4 nz solutions
+//    of the dynamics), and dP/dt = A P + P A^T + Qc integrated over the step (RK4, A
+//    held), Qc = diag(0, q I); the mean by one multibody step.
+// Without force estimation (refused).
+class Ekf final : public ErrorEkf {
+ public:
+  enum class Form { discrete, continuous_discrete };
+  Ekf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o, Form form);
+  std::string name() const override { return form_ == Form::discrete ? "EKF" : "CD-EKF"; }
+
+ private:
+  void propagate(double h) override;
+  Form form_;
+  mbs::Data base_, probe_;
+  Eigen::MatrixXd Fd_, A_;
 };
 
 }  // namespace twin::observer

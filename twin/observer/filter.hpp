@@ -117,8 +117,8 @@ class Filter {
   Eigen::MatrixXd corrected_R_;  // dq/dz at the corrected estimate (force estimation)
 };
 
-enum class FilterKind { error_ekf, ukf, ssukf };
-FilterKind parse_filter_kind(const std::string& s);  // "errorekf" | "ukf" | "ssukf"
+enum class FilterKind { error_ekf, ekf, cd_ekf, ukf, ssukf };
+FilterKind parse_filter_kind(const std::string& s);  // "errorekf" | "ekf" | "cdekf" | "ukf" | "ssukf"
 std::unique_ptr<Filter> make_filter(FilterKind kind, std::shared_ptr<const mbs::Model> model,
                                     const std::vector<SensorSpec>& sensors, const FilterOptions& o);
 

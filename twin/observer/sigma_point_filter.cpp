@@ -120,15 +120,19 @@ void SigmaPointFilter::linearize(const std::vector<int>& which, Eigen::MatrixXd&
 
 FilterKind parse_filter_kind(const std::string& s) {
   if (s == "errorekf" || s == "errorEKF") return FilterKind::error_ekf;
+  if (s == "ekf" || s == "EKF") return FilterKind::ekf;
+  if (s == "cdekf" || s == "CD-EKF") return FilterKind::cd_ekf;
   if (s == "ukf" || s == "UKF") return FilterKind::ukf;
   if (s == "ssukf" || s == "SSUKF") return FilterKind::ssukf;
-  throw std::invalid_argument("unknown filter '" + s + "' (expected errorekf, ukf or ssukf)");
+  throw std::invalid_argument("unknown filter '" + s + "' (expected errorekf, ekf, cdekf, ukf or ssukf)");
 }
 
 std::unique_ptr<Filter> make_filter(FilterKind kind, std::shared_ptr<const mbs::Model> model,
                                     const std::vector<SensorSpec>& sensors, const FilterOptions& o) {
   switch (kind) {
     case FilterKind::error_ekf: return std::make_unique<ErrorEkf>(std::move(model), sensors, o);
+    case FilterKind::ekf: return std::make_unique<Ekf>(std::move(model), sensors, o, Ekf::Form::discrete);
+    case FilterKind::cd_ekf: return std::make_unique<Ekf>(std::move(model), sensors, o, Ekf::Form::continuous_discrete);
     case FilterKind::ukf: return std::make_unique<SigmaPointFilter>(std::move(model), sensors, o, SigmaPoints::symmetric);
     case FilterKind::ssukf: return std::make_unique<SigmaPointFilter>(std::move(model), sensors, o, SigmaPoints::spherical_simplex);
   }
