@@ -80,6 +80,9 @@ class FormulationBase : public Integrator {
   // (relative to max(1, |q|)) and, times 4/dt^2, below the acceleration tolerance
   // (relative to max(1, |qdd|)). The first update, with no theta yet, counts as theta = 1/2.
   bool converged(double update, double previous, double q_scale, double qdd_scale, double dt) const {
+    // An update of exactly zero solved the equations (a linear system without forces: the
+    // predictor is the solution); theta would be 0/0 on the next.
+    if (update == 0.0) return true;
     const double theta = previous < std::numeric_limits<double>::infinity() ? update / previous : 0.5;
     if (!(theta < 1.0)) return false;
     return below_tolerance(theta / (1.0 - theta) * update, q_scale, qdd_scale, dt);
@@ -117,6 +120,7 @@ class FormulationBase : public Integrator {
   }
   // The stopping test at the first iteration, on the carried contraction (false without).
   bool converged_first(double update, double q_scale, double qdd_scale, double dt) const {
+    if (update == 0.0) return true;
     return eta_ > 0.0 && eta_ < 1.0 && below_tolerance(eta_ * update, q_scale, qdd_scale, dt);
   }
   // After an iteration with a previous one: the measured contraction, for the next step.

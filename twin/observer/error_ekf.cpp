@@ -138,8 +138,11 @@ void Ekf::propagate(double h) {
     Fd_.resize(L, L);
     for (Eigen::Index j = 0; j < L; ++j) {
       // Forward differences: the step is smooth in its start where its Newton iteration
-      // takes the same path, and 1e-6 of the scale leaves F good to about 1e-6.
-      const double eps = 1e-6 * std::max(1.0, std::abs(x0[j]));
+      // takes the same path. 1e-5 of the state's largest component: truncation ~1e-5 of
+      // F's curvature, round-off ~1e-16 / 1e-5 (a velocity column of a per-component
+      // step would carry the positions' round-off over a smaller step: 3e-10 per entry
+      // on the linear test, 1e-9 in its estimate after 2000 steps).
+      const double eps = 1e-5 * std::max(1.0, x0.lpNorm<Eigen::Infinity>());
       probe_ = d_;
       dx[j] = eps;
       if (!move(probe_, dx)) throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
