@@ -8,6 +8,12 @@ namespace twin::observer {
 
 TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vector<SensorSpec>& sensors,
                         const mbs::IntegratorOptions& o, double dt, double duration, int every, std::uint64_t seed) {
+  return simulate_truth(std::move(truth), sensors, o, dt, duration, every, seed, ProcessNoise{});
+}
+
+TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vector<SensorSpec>& sensors,
+                        const mbs::IntegratorOptions& o, double dt, double duration, int every, std::uint64_t seed,
+                        const ProcessNoise& noise) {
   if (!(dt > 0.0) || !(duration > 0.0) || every < 1) throw std::invalid_argument("simulate_truth: dt, duration and every must be positive");
   std::vector<Sensor> compiled;
   for (const auto& s : sensors) compiled.emplace_back(*truth, s);
@@ -16,6 +22,30 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
   integ->initialize(d);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> unit(0.0, 1.0);
+  const bool noisy = noise.acceleration_psd > 0.0 || noise.initial_sigma.size() > 0;
+  if (noisy && o.formulation != mbs::Formulation::matrix_r)
+    throw std::invalid_argument("simulate_truth: process noise needs the matrix-R formulation (it moves the independent coordinates)");
+  const std::vector<int> z = noisy ? integ->independent() : std::vector<int>{};
+  const Eigen::Index nz = static_cast<Eigen::Index>(z.size());
+  // Moves d by w in (z, zd) and makes it consistent.
+  auto perturb = [&](const Eigen::VectorXd& w) {
+    for (Eigen::Index k = 0; k < nz; ++k) {
+      d.q[z[static_cast<size_t>(k)]] += w[k];
+      d.qd[z[static_cast<size_t>(k)]] += w[nz + k];
+    }
+    if (!integ->conform_to_independent(d, nullptr)) throw std::runtime_error("simulate_truth: a noise draw left a state that does not assemble");
+  };
+  if (noise.initial_sigma.size() > 0) {
+    if (noise.initial_sigma.size() != 2 * nz) throw std::invalid_argument("simulate_truth: initial_sigma needs 2 values per independent coordinate");
+    Eigen::VectorXd w(2 * nz);
+    for (Eigen::Index k = 0; k < 2 * nz; ++k) w[k] = noise.initial_sigma[k] * unit(rng);
+    perturb(w);
+  }
+  // Q(dt) per coordinate: q [dt^3/3, dt^2/2; dt^2/2, dt] = L L^T.
+  const double q = noise.acceleration_psd;
+  const double l11 = std::sqrt(q * dt * dt * dt / 3.0);
+  const double l21 = q > 0.0 ? (q * dt * dt / 2.0) / l11 : 0.0;
+  const double l22 = std::sqrt(std::max(0.0, q * dt - l21 * l21));
   TruthRun run;
   const long steps = std::lround(duration / dt);
   run.t.reserve(static_cast<size_t>(steps) + 1);
@@ -34,6 +64,15 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
     const mbs::StepReport rep = integ->step(d, dt);
     if (!rep.converged) throw std::runtime_error("simulate_truth: " + rep.message);
     d.t = static_cast<double>(i) * dt;  // no drift of the step times
+    if (q > 0.0) {
+      Eigen::VectorXd w(2 * nz);
+      for (Eigen::Index k = 0; k < nz; ++k) {
+        const double a = unit(rng), b = unit(rng);
+        w[k] = l11 * a;
+        w[nz + k] = l21 * a + l22 * b;
+      }
+      perturb(w);
+    }
     record(i % every == 0);
   }
   return run;

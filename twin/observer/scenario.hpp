@@ -24,6 +24,19 @@ struct TruthRun {
 TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vector<SensorSpec>& sensors,
                         const mbs::IntegratorOptions& o, double dt, double duration, int every, std::uint64_t seed);
 
+// A truth that is what a filter's own model says it is, for consistency tests: the
+// initial independent coordinates and velocities drawn from N(x0, diag(initial_sigma^2)),
+// and after every step a draw from the filter's plant noise Q(dt) (white acceleration of
+// density acceleration_psd on each independent coordinate) added to z and zd, the
+// dependent coordinates made to follow. Needs the matrix-R formulation.
+struct ProcessNoise {
+  double acceleration_psd = 0.0;
+  Eigen::VectorXd initial_sigma;  // 2 nz (z first); empty: the model's initial state exactly
+};
+TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vector<SensorSpec>& sensors,
+                        const mbs::IntegratorOptions& o, double dt, double duration, int every, std::uint64_t seed,
+                        const ProcessNoise& noise);
+
 // Root-mean-square errors of a coordinate's estimate over the run (all steps after t = 0).
 struct CoordinateErrors {
   double position = 0.0;  // rad or m
