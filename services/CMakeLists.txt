@@ -32,6 +32,6 @@ endfunction()
 twin_service(ingest twin-ingest twin_services_common twin_ingest)
 twin_service(record twin-record twin_services_common twin_mcap)
 twin_service(monitor twin-monitor twin_services_common twin_ingest twin_metrics yaml-cpp nlohmann_json::nlohmann_json)
-twin_service(twinctl twinctl twin_services_common twin_ingest twin_mcap twin_models twin_monitor_service twin_metrics
+twin_service(twinctl twinctl twin_services_common twin_ingest twin_mcap twin_models twin_observer twin_monitor_service twin_metrics
              twin_plot nlohmann_json::nlohmann_json)
 install(FILES ${PROJECT_SOURCE_DIR}/deploy/profiles/twin.xml DESTINATION share/twin/profiles)

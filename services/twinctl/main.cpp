@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/twinctl/estimate_command.hpp"
 #include "services/twinctl/mcap_commands.hpp"
 #include "services/twinctl/metrics_commands.hpp"
 #include "services/twinctl/plot_command.hpp"
@@ -15,12 +16,15 @@ int main(int argc, char** argv) {
   twin::services::add_mcap_commands(app, exit_code);
   twin::services::add_session_commands(app, exit_code);
   twin::services::add_simulate_command(app, exit_code);
+  twin::services::add_estimate_commands(app, exit_code);
   twin::services::add_plot_command(app, exit_code);
   twin::services::add_metrics_commands(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; a bad option or value is bad input, 2, as every
+    // command's own input errors (CLI11's codes, 105 and up, say less to scripts).
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "twinctl: %s\n", e.what());
     return 1;

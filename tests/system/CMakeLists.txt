@@ -26,6 +26,8 @@ twin_system_test(recorder_stop_and_crash 3 ${sys}/recorder_stop.sh ${sessions}/D
 twin_system_test(live_sources 5 ${sys}/live_sources.sh ${out}/live_sources)
 # twinctl simulate needs no DDS; the offset only keeps the domain scheme uniform.
 twin_system_test(simulate 4 ${sys}/simulate.sh ${out}/simulate)
+# twinctl observer-session and estimate: no DDS either.
+twin_system_test(estimate 4 ${sys}/estimate.sh ${out}/estimate)
 twin_system_test(monitor_live_offline 6 ${sys}/monitor_live_offline.sh ${out}/monitor_live_offline)
 # Mostly without DDS (twinctl); twin-monitor stops at its config before joining a domain.
 twin_system_test(monitor_bad_input 7 ${sys}/monitor_bad_input.sh ${out}/monitor_bad_input)

@@ -1,0 +1,158 @@
+#include "twin/observer/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "twin/models/model_file.hpp"
+
+namespace twin::observer {
+
+namespace {
+
+struct Reader {
+  std::string source;
+  [[noreturn]] void fail(const YAML::Node& n, const std::string& what) const {
+    const int line = n.Mark().line >= 0 ? n.Mark().line + 1 : 1;
+    throw std::invalid_argument(source + ":" + std::to_string(line) + ": " + what);
+  }
+  void keys(const YAML::Node& map, const std::set<std::string>& allowed, const std::string& where) const {
+    if (!map.IsMap()) fail(map, where + " must be a mapping");
+    for (const auto& kv : map) {
+      const std::string k = kv.first.as<std::string>();
+      if (!allowed.count(k)) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        fail(kv.first, "unknown key '" + k + "' in " + where + " (allowed: " + list + ")");
+      }
+    }
+  }
+  double number(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar()) fail(n, "field '" + key + "': expected a number");
+    double v = 0.0;
+    std::string err;
+    if (!models::evaluate_number(n.as<std::string>(), v, err)) fail(n, "field '" + key + "': " + err);
+    return v;
+  }
+  std::string text(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar()) fail(n, "field '" + key + "': expected a name");
+    return n.as<std::string>();
+  }
+  bool flag(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar()) fail(n, "field '" + key + "': expected true or false");
+    const std::string s = n.as<std::string>();
+    if (s == "true") return true;
+    if (s == "false") return false;
+    fail(n, "field '" + key + "': expected true or false, got '" + s + "'");
+  }
+};
+
+}  // namespace
+
+ObserverConfig parse_observer_config(const std::string& yaml_text, const std::string& source_name) {
+  Reader r{source_name};
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(source_name + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
+  }
+  ObserverConfig c;
+  c.source = source_name;
+  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth"}, "the observer file");
+  if (!root["format"] || root["format"].as<std::string>() != kObserverFormat)
+    r.fail(root["format"] ? root["format"] : root, std::string("field 'format': expected ") + kObserverFormat);
+  if (const auto f = root["filter"]) {
+    r.keys(f, {"kind", "dt", "acceleration_psd", "gate", "gate_probability", "force_estimation", "force_psd"}, "'filter'");
+    if (f["kind"]) {
+      try {
+        c.kind = parse_filter_kind(r.text(f["kind"], "kind"));
+      } catch (const std::invalid_argument& e) {
+        r.fail(f["kind"], std::string("field 'kind': ") + e.what());
+      }
+    }
+    if (f["dt"]) c.dt = r.number(f["dt"], "dt");
+    if (f["acceleration_psd"]) c.acceleration_psd = r.number(f["acceleration_psd"], "acceleration_psd");
+    if (f["gate"] && f["gate_probability"]) r.fail(f["gate"], "give 'gate' or 'gate_probability', not both");
+    if (f["gate"]) c.gate = r.number(f["gate"], "gate");
+    if (f["gate_probability"]) {
+      const double p = r.number(f["gate_probability"], "gate_probability");
+      if (!(p > 0.0 && p < 1.0)) r.fail(f["gate_probability"], "field 'gate_probability': must lie in (0, 1)");
+      c.gate = chi_square_quantile(p, 1);
+    }
+    if (f["force_estimation"]) c.force_estimation = r.flag(f["force_estimation"], "force_estimation");
+    if (f["force_psd"]) c.force_psd = r.number(f["force_psd"], "force_psd");
+    if (!(c.dt >= 0.0)) r.fail(f["dt"], "field 'dt': must be positive");
+    if (!(c.acceleration_psd >= 0.0)) r.fail(f["acceleration_psd"], "field 'acceleration_psd': must be >= 0");
+    if (!(c.gate >= 0.0)) r.fail(f, "field 'gate': must be >= 0");
+    if (!(c.force_psd > 0.0)) r.fail(f["force_psd"], "field 'force_psd': must be positive");
+  }
+  if (const auto s = root["initial_sigma"]) {
+    r.keys(s, {"position", "velocity", "acceleration"}, "'initial_sigma'");
+    if (s["position"]) c.sigma_position = r.number(s["position"], "position");
+    if (s["velocity"]) c.sigma_velocity = r.number(s["velocity"], "velocity");
+    if (s["acceleration"]) c.sigma_acceleration = r.number(s["acceleration"], "acceleration");
+    if (!(c.sigma_position > 0.0 && c.sigma_velocity > 0.0 && c.sigma_acceleration > 0.0))
+      r.fail(s, "'initial_sigma': every standard deviation must be positive");
+  }
+  const auto sensors = root["sensors"];
+  if (!sensors || !sensors.IsMap() || sensors.size() == 0) r.fail(sensors ? sensors : root, "'sensors': a mapping of at least one sensor is required");
+  std::set<std::string> channels;
+  for (const auto& kv : sensors) {
+    const std::string name = kv.first.as<std::string>();
+    const YAML::Node& n = kv.second;
+    r.keys(n, {"channel", "kind", "coordinate", "body", "at", "axis", "sigma", "rate", "gravity"}, "sensor '" + name + "'");
+    ObserverSensor os;
+    os.spec.name = name;
+    if (!n["channel"]) r.fail(n, "sensor '" + name + "': missing key 'channel' (the session channel it reads)");
+    os.channel = r.text(n["channel"], "channel");
+    if (!channels.insert(os.channel).second) r.fail(n["channel"], "sensor '" + name + "': channel '" + os.channel + "' is read by another sensor");
+    if (!n["kind"]) r.fail(n, "sensor '" + name + "': missing key 'kind' (encoder, gyroscope, accelerometer or position)");
+    try {
+      os.spec.kind = parse_sensor_kind(r.text(n["kind"], "kind"));
+    } catch (const std::invalid_argument& e) {
+      r.fail(n["kind"], "sensor '" + name + "': " + e.what());
+    }
+    if (n["coordinate"]) os.spec.coordinate = r.text(n["coordinate"], "coordinate");
+    if (n["body"]) os.spec.body = r.text(n["body"], "body");
+    auto vec = [&](const YAML::Node& v, const char* key) {
+      if (!v.IsSequence() || v.size() < 1 || v.size() > 3) r.fail(v, "sensor '" + name + "': field '" + key + "': expected [x, y] or [x, y, z]");
+      mbs::Vec3 out = mbs::Vec3::Zero();
+      for (size_t k = 0; k < v.size(); ++k) out[static_cast<Eigen::Index>(k)] = r.number(v[k], key);
+      return out;
+    };
+    if (n["at"]) os.spec.at = vec(n["at"], "at");
+    if (n["gravity"]) os.spec.gravity = vec(n["gravity"], "gravity");
+    if (n["axis"]) os.spec.axis = static_cast<int>(r.number(n["axis"], "axis"));
+    if (!n["sigma"]) r.fail(n, "sensor '" + name + "': missing key 'sigma' (standard deviation of its noise, SI units)");
+    os.spec.sigma = r.number(n["sigma"], "sigma");
+    if (n["rate"]) os.spec.rate = r.number(n["rate"], "rate");
+    c.sensors.push_back(os);
+  }
+  if (const auto t = root["truth"]) {
+    if (!t.IsMap()) r.fail(t, "'truth' must map coordinates to {position: CHANNEL, velocity: CHANNEL}");
+    for (const auto& kv : t) {
+      TruthChannels tc;
+      tc.coordinate = kv.first.as<std::string>();
+      r.keys(kv.second, {"position", "velocity"}, "truth of '" + tc.coordinate + "'");
+      if (kv.second["position"]) tc.position = r.text(kv.second["position"], "position");
+      if (kv.second["velocity"]) tc.velocity = r.text(kv.second["velocity"], "velocity");
+      c.truth.push_back(tc);
+    }
+  }
+  return c;
+}
+
+ObserverConfig load_observer_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument(path + ": cannot read the observer file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_observer_config(ss.str(), path);
+}
+
+}  // namespace twin::observer

@@ -1,0 +1,45 @@
+#pragma once
+// The observer configuration file (YAML, `format: twin-observer/1`, docs/observers.md):
+// which filter, its noises, which session channels feed which sensor models, and which
+// channels carry the truth (synthetic sessions). One file serves `twinctl estimate`,
+// `twinctl observer-session` (which generates a session for it) and, later, the twin
+// service. Errors are std::invalid_argument whose message starts "FILE:LINE: " and names
+// the key.
+#include <string>
+#include <vector>
+
+#include "twin/observer/filter.hpp"
+#include "twin/observer/sensor.hpp"
+
+namespace twin::observer {
+
+inline constexpr const char* kObserverFormat = "twin-observer/1";
+
+struct ObserverSensor {
+  SensorSpec spec;
+  std::string channel;  // the session channel it reads
+};
+
+struct TruthChannels {
+  std::string coordinate;  // a coordinate of the model
+  std::string position, velocity;  // session channels ("" : none)
+};
+
+struct ObserverConfig {
+  std::string source;  // the file, for messages
+  FilterKind kind = FilterKind::error_ekf;
+  double dt = 0.0;  // s; 0: the model's solver dt
+  double acceleration_psd = 1.0;
+  double gate = 0.0;
+  bool force_estimation = false;
+  double force_psd = 1e3;
+  // Standard deviations of the initial estimate, per independent coordinate.
+  double sigma_position = 0.1, sigma_velocity = 0.1, sigma_acceleration = 10.0;
+  std::vector<ObserverSensor> sensors;
+  std::vector<TruthChannels> truth;
+};
+
+ObserverConfig load_observer_config(const std::string& path);
+ObserverConfig parse_observer_config(const std::string& yaml_text, const std::string& source_name);
+
+}  // namespace twin::observer
