@@ -46,6 +46,11 @@ bool Integrator::conform_to_independent(Data&, Eigen::MatrixXd*) {
   throw std::logic_error(model_->where() + ": conform_to_independent needs the matrix-R formulation");
 }
 
+const Eigen::MatrixXd& Integrator::last_independent_basis() const {
+  static const Eigen::MatrixXd none;
+  return none;
+}
+
 std::unique_ptr<Integrator> make_integrator(std::shared_ptr<const Model> model, const IntegratorOptions& o) {
   switch (o.formulation) {
     case Formulation::ali3p: return make_ali3p(std::move(model), o);

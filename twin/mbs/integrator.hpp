@@ -85,6 +85,10 @@ class Integrator {
   // R given, writes R = dq/dz (nq x nz) there. False when the position problem does not
   // converge (d is then left as it was). Matrix-R only: the others throw std::logic_error.
   virtual bool conform_to_independent(Data& d, Eigen::MatrixXd* R);
+  // R = dq/dz of the last position and velocity problems this integrator solved: at the
+  // last iterate of the last step (within O(its last update) of R at the step's end,
+  // 1e-8 close), or at the state of the last conform_to_independent(). Empty before any.
+  virtual const Eigen::MatrixXd& last_independent_basis() const;
   // The accelerations (and multipliers) of the equations of motion at d.q, d.qd, d.t:
   // what an accelerometer reads at a state an observer made up (a sigma point, a
   // perturbed state), whose d.qdd came from the kinematics. d must be consistent.

@@ -98,6 +98,7 @@ class MatrixR final : public FormulationBase {
   }
 
   const std::vector<int>& independent() const override { return z_idx_; }
+  const Eigen::MatrixXd& last_independent_basis() const override { return R_; }
 
   bool conform_to_independent(Data& d, Eigen::MatrixXd* R) override {
     if (!ready_) throw std::logic_error(model_->where() + ": matrix-R: initialize() first");

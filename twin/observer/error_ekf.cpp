@@ -13,6 +13,7 @@ void ErrorEkf::propagate(double h) {
   const mbs::StepReport rep = integ_->step(d_, h);
   if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
   ++counts_.steps;
+  basis_fresh_ = true;
   // F = [I, h I; 0, I] (with force estimation [I, h I, h^2/2 I; 0, I, h I; 0, 0, I]):
   // P <- F P F^T + Q.
   const Eigen::Index n = nz_, L = state_size();
@@ -43,8 +44,15 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
   const Eigen::Index m = static_cast<Eigen::Index>(which.size()), n = model_->nq;
   H = Eigen::MatrixXd::Zero(m, state_size());
   yhat.resize(m);
-  scratch_ = d_;
-  if (!integ_->conform_to_independent(scratch_, &R_)) throw std::runtime_error(name() + ": the estimate does not assemble");
+  // R: the one the last step left when it was the estimate's own (1e-8 close), else from
+  // the position and velocity problems at the estimate.
+  if (basis_fresh_ && integ_->last_independent_basis().cols() == nz_) {
+    R_ = integ_->last_independent_basis();
+  } else {
+    scratch_ = d_;
+    if (!integ_->conform_to_independent(scratch_, &R_)) throw std::runtime_error(name() + ": the estimate does not assemble");
+  }
+  basis_fresh_ = false;
   bool velocities = false;
   for (int w : which) velocities = velocities || sensors_[static_cast<size_t>(w)].reads_velocities();
   if (velocities) {
@@ -179,6 +187,7 @@ void Ekf::propagate(double h) {
   const mbs::StepReport rep = integ_->step(d_, h);
   if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
   ++counts_.steps;
+  basis_fresh_ = true;
   // dP/dt = A P + P A^T + Qc, one RK4 step of h.
   const double q = options_.acceleration_psd;
   auto rate = [&](const Eigen::MatrixXd& P) {

@@ -19,6 +19,7 @@ class ErrorEkf : public Filter {
   void propagate(double h) override;
   void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) override;
   void acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat);
+  bool basis_fresh_ = false;  // the integrator's last R is the estimate's (set by a step of d_)
   mbs::Data scratch_;
   Eigen::MatrixXd R_, V_, F_, Ft_;
   Eigen::VectorXd hq_, hqd_, hqdd_;
