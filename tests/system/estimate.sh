@@ -13,13 +13,6 @@ root="$(cd "$(dirname "$0")/../.." && pwd)"
 models="$root/examples/models"
 observers="$root/examples/observers"
 
-run_expect() {
-  local want=$1 log=$2 rc=0
-  shift 2
-  timeout 120 "$@" > "$log" 2>&1 || rc=$?
-  cat "$log"
-  expect_eq "exit status of $*" "$rc" "$want"
-}
 # json FILE EXPR: a value of the summary (python3 is in every Debian)
 json() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print($2)" "$1"; }
 below() { awk -v a="$2" -v b="$3" 'BEGIN { exit !(a < b) }' || fail "$1: $2 is not below $3"; }

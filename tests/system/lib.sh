@@ -50,6 +50,15 @@ json() { jq -r "$2" "$1"; }
 
 # expect_eq WHAT ACTUAL EXPECTED
 expect_eq() { [ "$2" = "$3" ] || fail "$1: got '$2', expected '$3'"; }
+# run_expect STATUS LOG CMD...: runs CMD (at most RUN_TIMEOUT s, default 120), output in
+# LOG (and shown), and checks its exit status
+run_expect() {
+  local want=$1 log=$2 rc=0
+  shift 2
+  timeout "${RUN_TIMEOUT:-120}" "$@" > "$log" 2>&1 || rc=$?
+  cat "$log"
+  expect_eq "exit status of $*" "$rc" "$want"
+}
 
 # record_session OUT.mcap INGEST_ARGS...: one leg of ingest -> record; leaves
 # OUT.mcap, OUT.record.json and OUT.ingest.json.

@@ -4,6 +4,7 @@
 # No DDS.
 #   simulate.sh OUTDIR
 source "$(dirname "$0")/lib.sh"
+RUN_TIMEOUT=60
 out=$1
 rm -rf "$out" && mkdir -p "$out"
 twinctl="$TWIN_BIN/twinctl"
@@ -24,14 +25,6 @@ last() {
   c=$(column "$1" "$2")
   [ -n "$c" ] || fail "$1: no column $2 in $(head -1 "$1")"
   tail -1 "$1" | cut -d, -f"$c"
-}
-# run_expect STATUS LOG CMD...: runs CMD, output in LOG, and checks its exit status
-run_expect() {
-  local want=$1 log=$2 rc=0
-  shift 2
-  timeout 60 "$@" > "$log" 2>&1 || rc=$?
-  cat "$log"
-  expect_eq "exit status of $*" "$rc" "$want"
 }
 
 # 1. Pendulum, 1 s at dt 1e-3, to CSV: the exact A01 solution at t = 1 s.
