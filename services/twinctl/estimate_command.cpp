@@ -80,10 +80,7 @@ int run_observer_session(const SessionOptions& o) {
   const observer::TruthRun tr = observer::simulate_truth(model, specs, matrix_r_of(*model), dt, o.duration, o.every, o.seed, pn);
   fs::create_directories(o.out);
   // The independent coordinates of the matrix-R truth, in the order the filter uses.
-  auto probe = mbs::make_integrator(model, matrix_r_of(*model));
-  mbs::Data d(*model);
-  probe->initialize(d);
-  const std::vector<int> z = probe->independent();
+  const std::vector<int>& z = tr.independent;
   {
     std::ofstream f(fs::path(o.out) / "readings.csv");
     f << "t";
@@ -224,17 +221,9 @@ int run_estimate(const EstimateOptions& o) {
   fo.force_psd = cfg.force_psd;
   const observer::FilterKind kind = o.filter.empty() ? cfg.kind : observer::parse_filter_kind(o.filter);
   auto filter = observer::make_filter(kind, model, specs, fo);
-  mbs::Data d0(*model);
-  // (initialize() sizes the state; the sigmas follow the independent coordinates.)
-  auto probe = mbs::make_integrator(model, fo.integrator);
-  mbs::Data dp(*model);
-  probe->initialize(dp);
-  const int nz = static_cast<int>(probe->independent().size()), order = fo.force_estimation ? 3 : 2;
-  Eigen::VectorXd sigma0(order * nz);
-  sigma0 << Eigen::VectorXd::Constant(nz, cfg.sigma_position), Eigen::VectorXd::Constant(nz, cfg.sigma_velocity),
-      Eigen::VectorXd::Constant((order - 2) * nz, cfg.sigma_acceleration);
-  filter->initialize(d0, sigma0);
+  filter->initialize(mbs::Data(*model), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration);
   const auto& z = filter->independent();
+  const int nz = filter->independent_count(), order = filter->state_size() / nz;
   auto open = mbs::make_integrator(model, fo.integrator);
   mbs::Data od(*model);
   open->initialize(od);
@@ -250,8 +239,21 @@ int run_estimate(const EstimateOptions& o) {
   for (const auto& s : cfg.sensors) out << ",innovation:" << s.spec.name << ",innovation_std:" << s.spec.name;
   out << ",nis,used\n";
 
-  std::map<int, double> sq_pos, sq_vel, open_pos, open_vel;
-  std::map<int, long> n_pos, n_vel;
+  // Squared errors of the estimate and of the open loop against a truth channel.
+  struct Errors {
+    double filter = 0.0, open = 0.0;
+    long n = 0;
+  };
+  std::map<int, Errors> pos_errors, vel_errors;  // by coordinate
+  auto accumulate = [&](std::uint32_t channel, std::int64_t t, double estimate, double open_loop, Errors& e) {
+    if (channel == UINT32_MAX) return;
+    const auto& m = truth_values[channel];
+    const auto it = m.find(t);
+    if (it == m.end()) return;
+    e.filter += std::pow(estimate - it->second, 2);
+    e.open += std::pow(open_loop - it->second, 2);
+    ++e.n;
+  };
   double nis_sum = 0.0;
   long nis_dof = 0, rows = 0;
   const auto start = std::chrono::steady_clock::now();
@@ -308,24 +310,8 @@ int run_estimate(const EstimateOptions& o) {
     out << buf;
     ++rows;
     for (const auto& tt : truth) {
-      if (tt.pos != UINT32_MAX) {
-        const auto& m = truth_values[tt.pos];
-        const auto it = m.find(t_ns);
-        if (it != m.end()) {
-          sq_pos[tt.coord] += std::pow(e.q[tt.coord] - it->second, 2);
-          open_pos[tt.coord] += std::pow(od.q[tt.coord] - it->second, 2);
-          ++n_pos[tt.coord];
-        }
-      }
-      if (tt.vel != UINT32_MAX) {
-        const auto& m = truth_values[tt.vel];
-        const auto it = m.find(t_ns);
-        if (it != m.end()) {
-          sq_vel[tt.coord] += std::pow(e.qd[tt.coord] - it->second, 2);
-          open_vel[tt.coord] += std::pow(od.qd[tt.coord] - it->second, 2);
-          ++n_vel[tt.coord];
-        }
-      }
+      accumulate(tt.pos, t_ns, e.q[tt.coord], od.q[tt.coord], pos_errors[tt.coord]);
+      accumulate(tt.vel, t_ns, e.qd[tt.coord], od.qd[tt.coord], vel_errors[tt.coord]);
     }
     const int percent = static_cast<int>(100.0 * static_cast<double>(t_ns - samples.front().t_ns) /
                                          std::max<double>(1.0, static_cast<double>(last_ns - samples.front().t_ns)));
@@ -354,16 +340,14 @@ int run_estimate(const EstimateOptions& o) {
   j["us_per_update"] = rows ? 1e6 * seconds / static_cast<double>(rows) : 0.0;
   j["mean_nis_per_measurement"] = nis_dof ? nis_sum / static_cast<double>(nis_dof) : 0.0;
   j["rejected_samples"] = diagnostics.count();
-  for (const auto& [c, s] : sq_pos) {
-    const std::string name = model->coords[static_cast<size_t>(c)].name;
-    j["rmse"][name]["position"] = std::sqrt(s / static_cast<double>(n_pos[c]));
-    j["open_loop_rmse"][name]["position"] = std::sqrt(open_pos[c] / static_cast<double>(n_pos[c]));
-  }
-  for (const auto& [c, s] : sq_vel) {
-    const std::string name = model->coords[static_cast<size_t>(c)].name;
-    j["rmse"][name]["velocity"] = std::sqrt(s / static_cast<double>(n_vel[c]));
-    j["open_loop_rmse"][name]["velocity"] = std::sqrt(open_vel[c] / static_cast<double>(n_vel[c]));
-  }
+  const std::pair<const std::map<int, Errors>*, const char*> kinds[] = {{&pos_errors, "position"}, {&vel_errors, "velocity"}};
+  for (const auto& [errors, key] : kinds)
+    for (const auto& [c, e] : *errors) {
+      if (e.n == 0) continue;
+      const std::string name = model->coords[static_cast<size_t>(c)].name;
+      j["rmse"][name][key] = std::sqrt(e.filter / static_cast<double>(e.n));
+      j["open_loop_rmse"][name][key] = std::sqrt(e.open / static_cast<double>(e.n));
+    }
   if (!o.summary_json.empty()) write_json_report(j, o.summary_json);
   if (!o.quiet) std::cerr << "twinctl estimate: " << j.dump() << "\n";
   return cnt.covariance_bad > 0 ? 1 : 0;

@@ -45,16 +45,13 @@ void run(benchmark::State& state, observer::FilterKind kind, const Case& c) {
   fo.dt = dt;
   fo.acceleration_psd = c.psd;
   auto f = observer::make_filter(kind, model, c.sensors, fo);
-  const Eigen::Index nz = static_cast<Eigen::Index>(c.cranks.size());
-  Eigen::VectorXd sigma0(2 * nz);
-  sigma0 << Eigen::VectorXd::Constant(nz, 0.2), Eigen::VectorXd::Constant(nz, 0.1);
   size_t i = 0;
   long steps = 0, filter_steps = 0;  // multibody steps of the sessions before the current one
   for (auto _ : state) {
     if (i == 0 || i + 1 >= tr.t.size()) {  // the 10 s session again from its start
       state.PauseTiming();
       steps += f->counts().steps;  // (initialize() resets the counts)
-      f->initialize(mbs::Data(*model), sigma0);
+      f->initialize(mbs::Data(*model), 0.2, 0.1, 0.0);
       i = 0;
       state.ResumeTiming();
     }

@@ -22,10 +22,27 @@ Filter::Filter(std::shared_ptr<const mbs::Model> model, const std::vector<Sensor
   integ_ = mbs::make_integrator(model_, o.integrator);
 }
 
+void Filter::initialize(const mbs::Data& d0, double sigma_z, double sigma_zd, double sigma_zdd) {
+  start(d0);
+  const Eigen::Index n = nz_;
+  Eigen::VectorXd sigma0(order_ * n);
+  sigma0 << Eigen::VectorXd::Constant(n, sigma_z), Eigen::VectorXd::Constant(n, sigma_zd),
+      Eigen::VectorXd::Constant((order_ - 2) * n, sigma_zdd);
+  finish_start(sigma0);
+}
+
 void Filter::initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0) {
+  start(d0);
+  finish_start(sigma0);
+}
+
+void Filter::start(const mbs::Data& d0) {
   d_ = d0;
   integ_->initialize(d_);
   nz_ = static_cast<int>(integ_->independent().size());
+}
+
+void Filter::finish_start(const Eigen::VectorXd& sigma0) {
   if (sigma0.size() != order_ * nz_) {
     std::ostringstream os;
     os << name() << ": " << sigma0.size() << " initial standard deviations for " << order_ * nz_ << " states (z, zd"
@@ -82,16 +99,19 @@ bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R) {
   return integ_->conform_to_independent(d, R);
 }
 
-void Filter::apply_force_change(mbs::Data& d, const Eigen::VectorXd& dzdd, const Eigen::MatrixXd& R) const {
+bool Filter::shift(mbs::Data& d, const Eigen::VectorXd& dx) {
+  if (order_ < 3) return move(d, dx);
+  if (!move(d, dx, &shift_R_)) return false;
   // M R by the model's mass blocks (the inertial force elements' share is left out).
-  Eigen::MatrixXd MR = Eigen::MatrixXd::Zero(model_->nq, nz_);
+  shift_MR_.setZero(model_->nq, nz_);
   for (const auto& b : model_->mass)
     for (size_t a = 0; a < b.dofs.size(); ++a)
       for (size_t c = 0; c < b.dofs.size(); ++c)
-        MR.row(b.dofs[a]) += b.M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c)) * R.row(b.dofs[c]);
-  const Eigen::VectorXd f = R.transpose() * (MR * dzdd);
+        shift_MR_.row(b.dofs[a]) += b.M(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(c)) * shift_R_.row(b.dofs[c]);
+  const Eigen::VectorXd f = shift_R_.transpose() * (shift_MR_ * dx.tail(nz_));
   const auto& z = integ_->independent();
   for (int k = 0; k < nz_; ++k) d.applied_force[z[static_cast<size_t>(k)]] += f[k];
+  return true;
 }
 
 void Filter::predict_to(double t) {
@@ -138,13 +158,12 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
   counts_.gated += last_.gated;
   if (last_.used == 0) return last_;
   saved_ = d_;
-  if (!move(d_, dx, order_ == 3 ? &corrected_R_ : nullptr)) {
+  if (!shift(d_, dx)) {
     d_ = saved_;
     ++counts_.failed;
     problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";
     return last_;
   }
-  if (order_ == 3) apply_force_change(d_, dx.tail(nz_), corrected_R_);
   P_ = P;
   ++counts_.updates;
   counts_.measurements += last_.used;

@@ -55,6 +55,9 @@ class Filter {
   // deviations of the independent coordinates, velocities (and accelerations, with force
   // estimation): state_size() values, z first.
   void initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0);
+  // The same with one standard deviation per block, for every independent coordinate
+  // alike (sigma_zdd read with force estimation only).
+  void initialize(const mbs::Data& d0, double sigma_z, double sigma_zd, double sigma_zdd);
   // Predicts the estimate to time t in steps of at most options().dt. Throws
   // std::runtime_error with the integrator's message when a step fails.
   void predict_to(double t);
@@ -95,9 +98,15 @@ class Filter {
   // With R given, it gets dq/dz at the moved state.
   bool move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R = nullptr);
   void complete(mbs::Data& d);
-  // Force estimation: d.applied_force += B^T R^T M R dzdd (B selects z), the force on the
-  // independent coordinates that changes their accelerations by dzdd; R at d.
-  void apply_force_change(mbs::Data& d, const Eigen::VectorXd& dzdd, const Eigen::MatrixXd& R) const;
+  // move(), and with force estimation d.applied_force += B^T R^T M R dzdd (B selects z,
+  // R at the moved state): the force on the independent coordinates that holds their new
+  // accelerations through the next steps (the random walk lives in the force, not in the
+  // model). For a state that is stepped on or becomes the estimate; a state that is only
+  // read takes move().
+  bool shift(mbs::Data& d, const Eigen::VectorXd& dx);
+  // initialize(): the estimate assembled and nz_ known, then P0 and the counts.
+  void start(const mbs::Data& d0);
+  void finish_start(const Eigen::VectorXd& sigma0);
   bool reads_accelerations_ = false;  // some sensor is an accelerometer
   int order_ = 2;  // state blocks: z, zd (and zdd with force estimation)
 
@@ -114,7 +123,7 @@ class Filter {
  private:
   UpdateOutcome last_;
   mbs::Data saved_;
-  Eigen::MatrixXd corrected_R_;  // dq/dz at the corrected estimate (force estimation)
+  Eigen::MatrixXd shift_R_, shift_MR_;  // shift()'s dq/dz and M dq/dz
 };
 
 enum class FilterKind { error_ekf, ekf, cd_ekf, ukf, ssukf };

@@ -25,7 +25,7 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
   const bool noisy = noise.acceleration_psd > 0.0 || noise.initial_sigma.size() > 0;
   if (noisy && o.formulation != mbs::Formulation::matrix_r)
     throw std::invalid_argument("simulate_truth: process noise needs the matrix-R formulation (it moves the independent coordinates)");
-  const std::vector<int> z = noisy ? integ->independent() : std::vector<int>{};
+  const std::vector<int>& z = integ->independent();
   const Eigen::Index nz = static_cast<Eigen::Index>(z.size());
   // Moves d by w in (z, zd) and makes it consistent.
   auto perturb = [&](const Eigen::VectorXd& w) {
@@ -47,6 +47,7 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
   const double l21 = q > 0.0 ? (q * dt * dt / 2.0) / l11 : 0.0;
   const double l22 = std::sqrt(std::max(0.0, q * dt - l21 * l21));
   TruthRun run;
+  run.independent = z;
   const long steps = std::lround(duration / dt);
   run.t.reserve(static_cast<size_t>(steps) + 1);
   auto record = [&](bool read) {

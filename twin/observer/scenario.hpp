@@ -17,6 +17,8 @@ struct TruthRun {
   // The readings taken at each t (empty where none): every `every` steps, each sensor
   // once, its true value plus N(0, sigma^2). None at t = 0.
   std::vector<std::vector<Measurement>> readings;
+  // The independent coordinates of the truth's integrator (matrix-R; empty otherwise).
+  std::vector<int> independent;
 };
 
 // Simulates `truth` from its initial state for `duration` s in steps of dt with the given

@@ -71,13 +71,8 @@ void SigmaPointFilter::propagate(double h) {
   for (Eigen::Index i = 0; i < N; ++i) {
     mbs::Data& p = points_[static_cast<size_t>(i)];
     p = d_;
-    if (i > 0) {
-      if (!move(p, S * U_.col(i), order_ == 3 ? &R_ : nullptr))
-        throw std::runtime_error(name() + ": sigma point " + std::to_string(i) + " does not assemble at t = " + std::to_string(d_.t) + " s");
-      // With force estimation, the point's accelerations are held through the step by the
-      // force that makes them (the random walk lives in the force, not in the model).
-      if (order_ == 3) apply_force_change(p, (S * U_.col(i)).tail(nz_), R_);
-    }
+    if (i > 0 && !shift(p, S * U_.col(i)))
+      throw std::runtime_error(name() + ": sigma point " + std::to_string(i) + " does not assemble at t = " + std::to_string(d_.t) + " s");
     const mbs::StepReport rep = integ_->step(p, h);
     if (!rep.converged) throw std::runtime_error(name() + " prediction of sigma point " + std::to_string(i) + ": " + rep.message);
     ++counts_.steps;
@@ -92,10 +87,8 @@ void SigmaPointFilter::propagate(double h) {
   d_ = points_[0];
   Eigen::VectorXd x0(state_size());
   read_x(d_, x0);
-  const Eigen::VectorXd shift = mean - x0;
-  if (!move(d_, shift, order_ == 3 ? &R_ : nullptr))
+  if (!shift(d_, mean - x0))
     throw std::runtime_error(name() + ": the predicted mean does not assemble at t = " + std::to_string(d_.t) + " s");
-  if (order_ == 3) apply_force_change(d_, shift.tail(nz_), R_);
 }
 
 void SigmaPointFilter::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) {

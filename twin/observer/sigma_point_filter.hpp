@@ -35,7 +35,7 @@ class SigmaPointFilter final : public Filter {
   void ensure_points();
   SigmaPoints kind_;
   double w0_;
-  Eigen::MatrixXd U_, X_, R_;
+  Eigen::MatrixXd U_, X_;
   Eigen::VectorXd wm_, wc_;
   std::vector<mbs::Data> points_;
 };
