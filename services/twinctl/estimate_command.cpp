@@ -17,7 +17,10 @@
 #include "ingest/manifest.hpp"
 #include "ingest/session.hpp"
 #include "services/twinctl/command_output.hpp"
+#include "ingest/units.hpp"
+#include "twin/models/input_table.hpp"
 #include "twin/models/model_file.hpp"
+#include "twin/observer/chassis_states.hpp"
 #include "twin/observer/config.hpp"
 #include "twin/observer/scenario.hpp"
 
@@ -32,7 +35,7 @@ struct EstimateOptions {
 };
 
 struct SessionOptions {
-  std::string model, observer, out;
+  std::string model, observer, out, inputs;
   std::vector<std::string> overrides;
   double duration = 0.0, dt = 0.0, process_psd = 0.0;
   int every = 1;
@@ -51,6 +54,8 @@ std::string quantity_of(observer::SensorKind k) {
     case observer::SensorKind::gyroscope: return "angular_velocity";
     case observer::SensorKind::accelerometer: return "acceleration";
     case observer::SensorKind::position: return "position";
+    case observer::SensorKind::wheel_speed: return "angular_velocity";
+    case observer::SensorKind::distance: return "position";
   }
   return "?";
 }
@@ -67,50 +72,155 @@ std::string quantity_of_coordinate(const mbs::Model& m, int c, bool rate) {
   return angle ? "angle" : "position";
 }
 
+// The model with the observer file's choice of independent coordinates (filter.independent),
+// which the user's --set may still override.
+std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
+                                                     const observer::ObserverConfig& cfg) {
+  std::vector<std::string> all;
+  if (!cfg.independent.empty()) {
+    std::string list;
+    for (const auto& c : cfg.independent) list += (list.empty() ? "" : ", ") + c;
+    all.push_back("solver.independent=[" + list + "]");
+  }
+  all.insert(all.end(), overrides.begin(), overrides.end());
+  return std::make_shared<const mbs::Model>(models::load_model(path, all));
+}
+
+// The session channel of each model input: the observer file's, else bywire.<input>.
+std::vector<std::string> input_channels(const mbs::Model& m, const observer::ObserverConfig& cfg) {
+  std::vector<std::string> out;
+  for (const auto& in : m.inputs) {
+    std::string ch = "bywire." + in.name;
+    for (const auto& ic : cfg.inputs)
+      if (ic.input == in.name) ch = ic.channel;
+    out.push_back(ch);
+  }
+  return out;
+}
+
+// The manifest quantity of a value in `unit` ("rad" -> angle, "bar" -> pressure, "1" ->
+// dimensionless); the SI factor and offset of the unit (value_SI = factor v + offset).
+struct UnitOfInput {
+  std::string quantity;
+  double factor = 1.0, offset = 0.0;
+};
+UnitOfInput unit_of_input(const mbs::InputInfo& in, const mbs::Model& m) {
+  const std::string unit = in.unit.empty() ? "1" : in.unit;
+  const auto u = ingest::find_unit(unit);
+  if (!u) throw std::invalid_argument(m.where() + ": input '" + in.name + "' has unit '" + unit + "', which sessions do not know");
+  return {std::string(u->dimension), u->factor, u->offset};
+}
+
 // twinctl observer-session
 int run_observer_session(const SessionOptions& o) {
   namespace fs = std::filesystem;
-  auto model = std::make_shared<const mbs::Model>(models::load_model(o.model, o.overrides));
   const observer::ObserverConfig cfg = observer::load_observer_config(o.observer);
+  auto model = load_filter_model(o.model, o.overrides, cfg);
   std::vector<observer::SensorSpec> specs;
   for (const auto& s : cfg.sensors) specs.push_back(s.spec);
   const double dt = o.dt > 0.0 ? o.dt : (cfg.dt > 0.0 ? cfg.dt : model->solver.dt);
   observer::ProcessNoise pn;
   pn.acceleration_psd = o.process_psd;
-  const observer::TruthRun tr = observer::simulate_truth(model, specs, matrix_r_of(*model), dt, o.duration, o.every, o.seed, pn);
+  models::InputTable inputs;
+  if (!o.inputs.empty()) {
+    inputs = models::InputTable::load_csv(o.inputs, *model);
+  } else if (!model->inputs.empty()) {
+    throw std::invalid_argument(model->where() + " has inputs: give their values with --inputs FILE.csv (as twinctl simulate takes them)");
+  }
+  observer::InputFunction input_fn;
+  if (!inputs.empty()) input_fn = [&inputs](double t, mbs::Data& d) { inputs.evaluate(t, d); };
+  std::unique_ptr<observer::ChassisStates> chassis;
+  if (!cfg.chassis.empty()) chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
+  const observer::TruthRun tr = observer::simulate_truth(model, specs, matrix_r_of(*model), dt, o.duration, o.every, o.seed, pn, input_fn);
   fs::create_directories(o.out);
-  // The independent coordinates of the matrix-R truth, in the order the filter uses.
-  const std::vector<int>& z = tr.independent;
-  {
-    std::ofstream f(fs::path(o.out) / "readings.csv");
+  const std::vector<std::string> in_channels = input_channels(*model, cfg);
+  if (!inputs.empty()) {
+    // The by-wire commands as the vehicle sent them: the rows of the inputs file.
+    std::ofstream f(fs::path(o.out) / "bywire.csv");
     f << "t";
-    for (const auto& s : cfg.sensors) f << "," << s.channel;
+    for (const auto& c : in_channels) f << "," << c;
     f << "\n";
     char buf[64];
-    for (size_t i = 0; i < tr.t.size(); ++i) {
-      if (tr.readings[i].empty()) continue;
-      std::snprintf(buf, sizeof buf, "%.9f", tr.t[i]);
+    for (size_t r = 0; r < inputs.times().size(); ++r) {
+      std::snprintf(buf, sizeof buf, "%.9f", inputs.times()[r]);
       f << buf;
-      for (const auto& r : tr.readings[i]) {
-        std::snprintf(buf, sizeof buf, ",%.17g", r.value);
+      for (size_t i = 0; i < in_channels.size(); ++i) {
+        std::snprintf(buf, sizeof buf, ",%.17g", inputs.values(static_cast<int>(i))[r]);
         f << buf;
       }
       f << "\n";
     }
-    if (!f) throw std::runtime_error("cannot write " + (fs::path(o.out) / "readings.csv").string());
+    if (!f) throw std::runtime_error("cannot write " + (fs::path(o.out) / "bywire.csv").string());
+  }
+  // The independent coordinates of the matrix-R truth, in the order the filter uses.
+  const std::vector<int>& z = tr.independent;
+  // One readings file per schedule: readings.csv for the sensors read every `every` steps,
+  // readings_<rate>hz.csv for each sensor rate.
+  struct ReadingsFile {
+    double rate = 0.0;
+    std::string file;
+    std::vector<size_t> sensors;
+  };
+  std::vector<ReadingsFile> files;
+  for (size_t k = 0; k < cfg.sensors.size(); ++k) {
+    const double rate = cfg.sensors[k].spec.rate;
+    auto it = std::find_if(files.begin(), files.end(), [&](const ReadingsFile& r) { return r.rate == rate; });
+    if (it == files.end()) {
+      char name[64];
+      if (rate > 0.0) std::snprintf(name, sizeof name, "readings_%ghz.csv", rate);
+      files.push_back({rate, rate > 0.0 ? name : "readings.csv", {}});
+      it = files.end() - 1;
+    }
+    it->sensors.push_back(k);
+  }
+  for (const auto& rf : files) {
+    std::ofstream f(fs::path(o.out) / rf.file);
+    f << "t";
+    for (size_t k : rf.sensors) f << "," << cfg.sensors[k].channel;
+    f << "\n";
+    char buf[64];
+    std::vector<double> row(cfg.sensors.size());
+    std::vector<bool> read(cfg.sensors.size());
+    for (size_t i = 0; i < tr.t.size(); ++i) {
+      std::fill(read.begin(), read.end(), false);
+      for (const auto& r : tr.readings[i]) {
+        row[static_cast<size_t>(r.sensor)] = r.value;
+        read[static_cast<size_t>(r.sensor)] = true;
+      }
+      if (!read[rf.sensors.front()]) continue;  // (a file's sensors read together)
+      std::snprintf(buf, sizeof buf, "%.9f", tr.t[i]);
+      f << buf;
+      for (size_t k : rf.sensors) {
+        std::snprintf(buf, sizeof buf, ",%.17g", row[k]);
+        f << buf;
+      }
+      f << "\n";
+    }
+    if (!f) throw std::runtime_error("cannot write " + (fs::path(o.out) / rf.file).string());
   }
   {
     std::ofstream f(fs::path(o.out) / "truth.csv");
     f << "t";
     for (int c : z) f << ",truth." << model->coords[static_cast<size_t>(c)].name << ",truth." << model->coords[static_cast<size_t>(c)].name << ".rate";
+    if (chassis)
+      for (const auto& n : chassis->names()) f << ",truth.chassis." << n;
     f << "\n";
     char buf[64];
+    mbs::Data state(*model);
     for (size_t i = 0; i < tr.t.size(); ++i) {
       std::snprintf(buf, sizeof buf, "%.9f", tr.t[i]);
       f << buf;
       for (int c : z) {
         std::snprintf(buf, sizeof buf, ",%.17g,%.17g", tr.q[i][c], tr.qd[i][c]);
         f << buf;
+      }
+      if (chassis) {
+        state.q = tr.q[i];
+        state.qd = tr.qd[i];
+        for (double v : chassis->read(state)) {
+          std::snprintf(buf, sizeof buf, ",%.17g", v);
+          f << buf;
+        }
       }
       f << "\n";
     }
@@ -123,11 +233,18 @@ int run_observer_session(const SessionOptions& o) {
       << ", process noise " << o.process_psd << ").\n"
       << "version: 1\nsession:\n  id: " << model->name << "-synthetic\n  vehicle_id: sim-1\n  vehicle_model: " << model->name
       << "\n  description: \"synthetic: the readings of " << o.observer << " on the truth of " << o.model << "\"\n"
-      << "sources:\n  - name: readings\n    type: csv\n    path: readings.csv\n    time: {column: t}\n    channels:\n";
-    for (const auto& s : cfg.sensors) {
-      const std::string q = quantity_of(s.spec.kind);
-      const std::string u = q == "angle" ? "rad" : q == "angular_velocity" ? "rad/s" : q == "acceleration" ? "m/s^2" : "m";
-      f << "      - {name: " << s.channel << ", column: " << s.channel << ", quantity: " << q << ", unit: " << u << "}\n";
+      << "sources:\n";
+    for (const auto& rf : files) {
+      f << "  - name: " << rf.file.substr(0, rf.file.size() - 4) << "\n    type: csv\n    path: " << rf.file
+        << "\n    time: {column: t}\n    channels:\n";
+      for (size_t k : rf.sensors) {
+        const auto& s = cfg.sensors[k];
+        const std::string q = quantity_of(s.spec.kind);
+        const std::string u = q == "angle" ? "rad" : q == "angular_velocity" ? "rad/s" : q == "acceleration" ? "m/s^2" : "m";
+        f << "      - {name: " << s.channel << ", column: " << s.channel << ", quantity: " << q << ", unit: " << u;
+        if (s.spec.rate > 0.0) f << ", rate_hz: " << s.spec.rate;
+        f << "}\n";
+      }
     }
     f << "  - name: truth\n    type: csv\n    path: truth.csv\n    time: {column: t}\n    channels:\n";
     for (int c : z)
@@ -136,6 +253,21 @@ int run_observer_session(const SessionOptions& o) {
         f << "      - {name: " << n << ", column: " << n << ", quantity: " << quantity_of_coordinate(*model, c, rate)
           << ", unit: " << unit_of_coordinate(*model, c, rate) << ", note: \"the simulated truth\"}\n";
       }
+    if (chassis)
+      for (size_t k = 0; k < chassis->names().size(); ++k) {
+        const std::string& u = chassis->units()[k];
+        const std::string q = u == "m/s" ? "velocity" : u == "rad/s" ? "angular_velocity" : "angle";
+        f << "      - {name: truth.chassis." << chassis->names()[k] << ", column: truth.chassis." << chassis->names()[k]
+          << ", quantity: " << q << ", unit: " << u << ", body: " << chassis->body() << ", note: \"the simulated truth\"}\n";
+      }
+    if (!inputs.empty()) {
+      f << "  - name: bywire\n    type: csv\n    path: bywire.csv\n    time: {column: t}\n    channels:\n";
+      for (size_t i = 0; i < in_channels.size(); ++i) {
+        const auto& info = model->inputs[i];
+        f << "      - {name: " << in_channels[i] << ", column: " << in_channels[i] << ", quantity: " << unit_of_input(info, *model).quantity
+          << ", unit: \"" << (info.unit.empty() ? "1" : info.unit) << "\", note: \"the by-wire command of input " << info.name << "\"}\n";
+      }
+    }
   }
   std::cerr << "twinctl observer-session: " << tr.t.size() - 1 << " steps of " << dt << " s; wrote " << o.out
             << "/session.yaml (readings.csv, truth.csv)\n";
@@ -150,8 +282,8 @@ struct Sample {
 
 // twinctl estimate
 int run_estimate(const EstimateOptions& o) {
-  auto model = std::make_shared<const mbs::Model>(models::load_model(o.model, o.overrides));
   const observer::ObserverConfig cfg = observer::load_observer_config(o.observer);
+  auto model = load_filter_model(o.model, o.overrides, cfg);
   const ingest::Manifest manifest = ingest::Manifest::load(o.session);
   std::map<std::string, std::uint32_t> channel_id;
   for (std::uint32_t i = 0; i < manifest.channels.size(); ++i) channel_id[manifest.channels[i].name] = i;
@@ -169,6 +301,17 @@ int run_estimate(const EstimateOptions& o) {
     sensor_of[find_channel(cfg.sensors[k].channel, "sensor '" + cfg.sensors[k].spec.name + "'")] = static_cast<int>(k);
     specs.push_back(cfg.sensors[k].spec);
   }
+  // Model inputs <- session channels (the observer file's, else bywire.<input>).
+  for (const auto& ic : cfg.inputs)
+    if (model->input_index(ic.input) < 0)
+      throw std::invalid_argument(cfg.source + ": input '" + ic.input + "' is not an input of " + model->where());
+  std::map<std::uint32_t, int> input_of;  // channel -> model input
+  {
+    const std::vector<std::string> chans = input_channels(*model, cfg);
+    for (size_t i = 0; i < chans.size(); ++i)
+      input_of[find_channel(chans[i], "model input '" + model->inputs[i].name + "'")] = static_cast<int>(i);
+  }
+  std::vector<std::map<std::int64_t, double>> input_samples(model->inputs.size());
   struct Truth {
     int coord;
     std::uint32_t pos = UINT32_MAX, vel = UINT32_MAX;
@@ -181,6 +324,18 @@ int run_estimate(const EstimateOptions& o) {
     if (!t.velocity.empty()) tt.vel = find_channel(t.velocity, "the truth of '" + t.coordinate + "'");
     truth.push_back(tt);
   }
+  // Chassis velocities, rates and sideslip, and their truth channels when the session has them.
+  std::unique_ptr<observer::ChassisStates> chassis;
+  std::map<std::uint32_t, size_t> chassis_truth;  // channel -> index in chassis->names()
+  std::uint32_t chassis_forward = UINT32_MAX;       // the truth of the forward velocity
+  if (!cfg.chassis.empty()) {
+    chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
+    for (size_t k = 0; k < chassis->names().size(); ++k) {
+      const auto it = channel_id.find("truth.chassis." + chassis->names()[k]);
+      if (it != channel_id.end()) chassis_truth[it->second] = k;
+      if (it != channel_id.end() && chassis->names()[k] == "forward_velocity") chassis_forward = it->second;
+    }
+  }
   // The whole session, in source time.
   ingest::Diagnostics diagnostics;
   std::vector<Sample> samples;
@@ -192,11 +347,13 @@ int run_estimate(const EstimateOptions& o) {
       const auto* b = std::get_if<ingest::ChannelBatch>(&ev.data);
       if (!b) continue;
       const bool sensor = sensor_of.count(b->channel) > 0;
-      bool is_truth = false;
+      bool is_truth = chassis_truth.count(b->channel) > 0;
       for (const auto& t : truth) is_truth = is_truth || t.pos == b->channel || t.vel == b->channel;
+      const auto input = input_of.find(b->channel);
       for (size_t k = 0; k < b->values.size(); ++k) {
         if (sensor) samples.push_back({b->time_at(k), b->channel, b->values[k]});
         if (is_truth) truth_values[b->channel][b->time_at(k)] = b->values[k];
+        if (input != input_of.end()) input_samples[static_cast<size_t>(input->second)][b->time_at(k)] = b->values[k];
       }
     }
   }
@@ -212,13 +369,52 @@ int run_estimate(const EstimateOptions& o) {
   // from their first sample.
   const std::int64_t origin = samples.front().t_ns < 1'000'000'000'000'000LL ? 0 : samples.front().t_ns;
 
+  // The inputs: every channel's samples in the input's unit, on the union of their times
+  // (linear interpolation of each at the others' times keeps each piecewise-linear signal).
+  models::InputTable inputs;
+  if (!model->inputs.empty()) {
+    std::vector<std::int64_t> grid;
+    for (size_t i = 0; i < input_samples.size(); ++i) {
+      if (input_samples[i].empty())
+        throw std::invalid_argument(o.session + ": no samples of the channel that drives model input '" + model->inputs[i].name + "'");
+      for (const auto& [t, v] : input_samples[i]) grid.push_back(t);
+    }
+    std::sort(grid.begin(), grid.end());
+    grid.erase(std::unique(grid.begin(), grid.end()), grid.end());
+    std::vector<double> t;
+    for (std::int64_t g : grid) t.push_back(1e-9 * static_cast<double>(g - origin));
+    std::vector<std::vector<double>> values(model->inputs.size());
+    for (size_t i = 0; i < input_samples.size(); ++i) {
+      const UnitOfInput u = unit_of_input(model->inputs[i], *model);
+      const auto& m = input_samples[i];
+      for (std::int64_t g : grid) {
+        auto hi = m.lower_bound(g);
+        double v = 0.0;
+        if (hi == m.end()) {
+          v = std::prev(hi)->second;
+        } else if (hi->first == g || hi == m.begin()) {
+          v = hi->second;
+        } else {
+          const auto lo = std::prev(hi);
+          const double a = static_cast<double>(g - lo->first) / static_cast<double>(hi->first - lo->first);
+          v = lo->second + a * (hi->second - lo->second);
+        }
+        values[i].push_back((v - u.offset) / u.factor);  // SI on the wire -> the input's unit
+      }
+    }
+    inputs = models::InputTable(std::move(t), std::move(values), o.session);
+  }
+  const auto apply_inputs = [&inputs](double t, mbs::Data& d) { inputs.evaluate(t, d); };
+
   observer::FilterOptions fo;
   fo.integrator = matrix_r_of(*model);
+  if (!inputs.empty()) fo.inputs = apply_inputs;
   fo.dt = cfg.dt > 0.0 ? cfg.dt : model->solver.dt;
   fo.acceleration_psd = cfg.acceleration_psd;
   fo.gate = cfg.gate;
   fo.force_estimation = cfg.force_estimation || o.force_estimation;
   fo.force_psd = cfg.force_psd;
+  fo.transition = cfg.transition;
   const observer::FilterKind kind = o.filter.empty() ? cfg.kind : observer::parse_filter_kind(o.filter);
   auto filter = observer::make_filter(kind, model, specs, fo);
   filter->initialize(mbs::Data(*model), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration);
@@ -226,7 +422,11 @@ int run_estimate(const EstimateOptions& o) {
   const int nz = filter->independent_count(), order = filter->state_size() / nz;
   auto open = mbs::make_integrator(model, fo.integrator);
   mbs::Data od(*model);
+  apply_inputs(od.t, od);
   open->initialize(od);
+  bool open_stalled = false;
+  double open_stalled_at = 0.0;
+  std::string open_problem;
 
   std::ofstream out(o.out);
   if (!out) throw std::runtime_error("cannot write " + o.out);
@@ -236,27 +436,34 @@ int run_estimate(const EstimateOptions& o) {
     for (int c : z) out << "," << blocks[b] << model->coords[static_cast<size_t>(c)].name << "," << blocks[b] << model->coords[static_cast<size_t>(c)].name << ".std";
   if (fo.force_estimation)
     for (int c : z) out << ",force:" << model->coords[static_cast<size_t>(c)].name;
+  if (chassis)
+    for (const auto& n : chassis->names()) out << ",chassis:" << n;
   for (const auto& s : cfg.sensors) out << ",innovation:" << s.spec.name << ",innovation_std:" << s.spec.name;
   out << ",nis,used\n";
 
   // Squared errors of the estimate and of the open loop against a truth channel.
+  // (The open loop's stop when its model's step fails.)
   struct Errors {
     double filter = 0.0, open = 0.0;
-    long n = 0;
+    long n = 0, n_open = 0;
   };
   std::map<int, Errors> pos_errors, vel_errors;  // by coordinate
+  std::vector<Errors> chassis_errors(chassis ? chassis->names().size() : 0);
   auto accumulate = [&](std::uint32_t channel, std::int64_t t, double estimate, double open_loop, Errors& e) {
     if (channel == UINT32_MAX) return;
     const auto& m = truth_values[channel];
     const auto it = m.find(t);
     if (it == m.end()) return;
     e.filter += std::pow(estimate - it->second, 2);
-    e.open += std::pow(open_loop - it->second, 2);
     ++e.n;
+    if (open_stalled) return;
+    e.open += std::pow(open_loop - it->second, 2);
+    ++e.n_open;
   };
   double nis_sum = 0.0;
   long nis_dof = 0, rows = 0;
   const auto start = std::chrono::steady_clock::now();
+  double filter_seconds = 0.0;  // in the filter's prediction and correction only
   size_t i = 0;
   int last_percent = -1;
   const std::int64_t last_ns = samples.back().t_ns;
@@ -271,12 +478,27 @@ int run_estimate(const EstimateOptions& o) {
     }
     const double t = 1e-9 * static_cast<double>(t_ns - origin);
     if (t < filter->estimate().t) continue;  // (before the model's start: nothing to do)
+    const auto filter_start = std::chrono::steady_clock::now();
     filter->predict_to(t);
-    while (t - od.t > 1e-9) {
-      const mbs::StepReport rep = open->step(od, std::min(fo.dt, t - od.t));
-      if (!rep.converged) break;
+    auto filter_end = std::chrono::steady_clock::now();
+    filter_seconds += std::chrono::duration<double>(filter_end - filter_start).count();
+    while (!open_stalled && t - od.t > 1e-9) {
+      const double h = std::min(fo.dt, t - od.t);
+      apply_inputs(od.t + h, od);
+      const mbs::StepReport rep = open->step(od, h);
+      if (!rep.converged) {
+        // The open-loop reference stops here; its errors are taken up to this time only.
+        open_stalled = true;
+        open_stalled_at = od.t;
+        open_problem = rep.message;
+        std::cerr << "twinctl estimate: warning: the open-loop model's step from t = " << od.t
+                  << " s failed (" << rep.message << "); its RMSE covers the time before\n";
+      }
     }
+    const auto correct_start = std::chrono::steady_clock::now();
     const observer::UpdateOutcome& u = filter->correct(ms);
+    filter_end = std::chrono::steady_clock::now();
+    filter_seconds += std::chrono::duration<double>(filter_end - correct_start).count();
     nis_sum += u.nis;
     nis_dof += u.used;
     std::snprintf(buf, sizeof buf, "%.9f", t);
@@ -295,6 +517,24 @@ int run_estimate(const EstimateOptions& o) {
         std::snprintf(buf, sizeof buf, ",%.8g", filter->applied_force()[c]);
         out << buf;
       }
+    if (chassis) {
+      const std::vector<double> est = chassis->read(e), open_loop = chassis->read(od);
+      for (double v : est) {
+        std::snprintf(buf, sizeof buf, ",%.9g", v);
+        out << buf;
+      }
+      // Against the truth; the sideslip only while the truth moves at more than 1 m/s (at
+      // rest it is not defined).
+      for (const auto& [channel, k] : chassis_truth) {
+        if (chassis->names()[k] == "sideslip") {
+          if (chassis_forward == UINT32_MAX) continue;
+          const auto& forward = truth_values[chassis_forward];
+          const auto it = forward.find(t_ns);
+          if (it == forward.end() || std::abs(it->second) < 1.0) continue;
+        }
+        accumulate(channel, t_ns, est[k], open_loop[k], chassis_errors[k]);
+      }
+    }
     std::vector<double> innov(cfg.sensors.size(), std::nan("")), innov_std(cfg.sensors.size(), std::nan(""));
     for (size_t a = 0, used = 0; a < ms.size() && used < u.innovation.size(); ++a) {
       if (!std::isfinite(ms[a].value)) continue;
@@ -337,7 +577,11 @@ int run_estimate(const EstimateOptions& o) {
   if (!filter->last_problem().empty()) j["last_problem"] = filter->last_problem();
   j["rows"] = rows;
   j["multibody_steps_per_update"] = rows ? static_cast<double>(cnt.steps) / static_cast<double>(rows) : 0.0;
-  j["us_per_update"] = rows ? 1e6 * seconds / static_cast<double>(rows) : 0.0;
+  // The filter's own time (prediction and correction; not the open loop, the output).
+  j["us_per_update"] = rows ? 1e6 * filter_seconds / static_cast<double>(rows) : 0.0;
+  j["wall_seconds"] = seconds;
+  if (!samples.empty() && samples.back().t_ns > samples.front().t_ns)
+    j["filter_real_time_factor"] = 1e-9 * static_cast<double>(samples.back().t_ns - samples.front().t_ns) / std::max(1e-12, filter_seconds);
   j["mean_nis_per_measurement"] = nis_dof ? nis_sum / static_cast<double>(nis_dof) : 0.0;
   j["rejected_samples"] = diagnostics.count();
   const std::pair<const std::map<int, Errors>*, const char*> kinds[] = {{&pos_errors, "position"}, {&vel_errors, "velocity"}};
@@ -346,8 +590,18 @@ int run_estimate(const EstimateOptions& o) {
       if (e.n == 0) continue;
       const std::string name = model->coords[static_cast<size_t>(c)].name;
       j["rmse"][name][key] = std::sqrt(e.filter / static_cast<double>(e.n));
-      j["open_loop_rmse"][name][key] = std::sqrt(e.open / static_cast<double>(e.n));
+      if (e.n_open > 0) j["open_loop_rmse"][name][key] = std::sqrt(e.open / static_cast<double>(e.n_open));
     }
+  for (size_t k = 0; k < chassis_errors.size(); ++k) {
+    const Errors& e = chassis_errors[k];
+    if (e.n == 0) continue;
+    j["chassis_rmse"][chassis->names()[k]] = std::sqrt(e.filter / static_cast<double>(e.n));
+    if (e.n_open > 0) j["chassis_open_loop_rmse"][chassis->names()[k]] = std::sqrt(e.open / static_cast<double>(e.n_open));
+  }
+  if (open_stalled) {
+    j["open_loop_stopped_at"] = open_stalled_at;
+    j["open_loop_problem"] = open_problem;
+  }
   if (!o.summary_json.empty()) write_json_report(j, o.summary_json);
   if (!o.quiet) std::cerr << "twinctl estimate: " << j.dump() << "\n";
   return cnt.covariance_bad > 0 ? 1 : 0;
@@ -398,7 +652,8 @@ Exit status: 0 done, 1 the filter failed or its covariance stopped being one, 2 
   ses->add_option("--every", so->every, "readings every N steps")->check(CLI::PositiveNumber)->capture_default_str();
   ses->add_option("--seed", so->seed, "seed of the noise")->capture_default_str();
   ses->add_option("--process-noise", so->process_psd, "white acceleration on the independent coordinates, (unit/s^2)^2 s (default 0)");
-  ses->add_option("--out", so->out, "folder for session.yaml, readings.csv and truth.csv")->required();
+  ses->add_option("--inputs", so->inputs, "CSV of the model inputs over time (t,<input>,...; as twinctl simulate), written to the session as by-wire channels");
+  ses->add_option("--out", so->out, "folder for session.yaml, readings.csv, truth.csv (and bywire.csv with --inputs)")->required();
   ses->callback([so, &exit_code] {
     try {
       exit_code = run_observer_session(*so);

@@ -22,6 +22,7 @@
 #include "twin/mbs/data.hpp"
 #include "twin/mbs/integrator.hpp"
 #include "twin/mbs/model.hpp"
+#include "twin/models/input_table.hpp"
 #include "twin/models/model_file.hpp"
 
 namespace twin::services {
@@ -44,13 +45,6 @@ std::string lower(std::string s) {
   return s;
 }
 
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t");
-  return std::string(s.substr(b, e - b + 1));
-}
-
 // Shortest text that reads back to the same double; non-finite values as `nan`/`inf`
 // (CSV) or `null` (JSON).
 void append_number(std::string& out, double v, bool json) {
@@ -70,161 +64,7 @@ std::string join_names(const std::vector<std::string>& v) {
   return s;
 }
 
-// ---- inputs file ----------------------------------------------------------------------------
-
-// The model inputs over time: t,<input>,... rows, linearly interpolated. Value: the
-// interpolant; rate: the slope of the segment that ends at t (at the first row: the first
-// segment); accel: 0. Before the first and after the last row the values are held (rate 0).
 std::string fmt_g(double v, int prec = 6);  // (defined below)
-
-class InputTable {
- public:
-  InputTable() = default;
-  InputTable(const std::string& path, const Model& m) : path_(path) {
-    std::ifstream in(path);
-    if (!in) throw InputProblem(path + ": cannot open the inputs file");
-    std::string line;
-    int lineno = 0, header_line = 0;
-    std::vector<std::string> header;
-    while (std::getline(in, line)) {
-      ++lineno;
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      const std::string stripped = trim(line);
-      if (stripped.empty() || stripped[0] == '#') continue;
-      std::vector<std::string> fields;
-      std::size_t start = 0;
-      while (true) {
-        const auto comma = line.find(',', start);
-        fields.push_back(trim(std::string_view(line).substr(start, comma == std::string::npos ? std::string::npos
-                                                                                             : comma - start)));
-        if (comma == std::string::npos) break;
-        start = comma + 1;
-      }
-      const std::string where = path + ":" + std::to_string(lineno) + ": ";
-      if (header.empty()) {
-        header = fields;
-        header_line = lineno;
-        if (header[0] != "t")
-          throw InputProblem(where + "the header must start with the time column 't' (s), got '" + header[0] +
-                             "' (expected: t,<input name>,...)");
-        std::set<std::string> seen;
-        for (std::size_t k = 0; k < header.size(); ++k) {
-          if (header[k].empty()) throw InputProblem(where + "column " + std::to_string(k + 1) + " has no name");
-          if (!seen.insert(header[k]).second) throw InputProblem(where + "column '" + header[k] + "' appears twice");
-        }
-        values_.resize(header.size() - 1);
-        continue;
-      }
-      if (fields.size() != header.size())
-        throw InputProblem(where + std::to_string(fields.size()) + " fields, the header has " +
-                           std::to_string(header.size()));
-      double row_t = 0.0;
-      for (std::size_t k = 0; k < fields.size(); ++k) {
-        const std::string& f = fields[k];
-        double v = 0.0;
-        const auto r = std::from_chars(f.data(), f.data() + f.size(), v);
-        if (f.empty() || r.ec != std::errc() || r.ptr != f.data() + f.size())
-          throw InputProblem(where + "column '" + header[k] + "': '" + f + "' is not a number");
-        if (!std::isfinite(v))
-          throw InputProblem(where + "column '" + header[k] + "': " + f + " is not a finite number");
-        if (k == 0) {
-          row_t = v;
-        } else {
-          values_[k - 1].push_back(v);
-          lines_.resize(values_[k - 1].size(), lineno);
-        }
-      }
-      if (!t_.empty() && !(row_t > t_.back())) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "t = %.17g s does not come after the previous row's t = %.17g s (time must increase)",
-                      row_t, t_.back());
-        throw InputProblem(where + buf);
-      }
-      t_.push_back(row_t);
-    }
-    if (header.empty()) throw InputProblem(path + ": empty inputs file (expected a header t,<input name>,... and rows)");
-    if (t_.empty()) throw InputProblem(path + ": no data rows after the header");
-
-    // Columns <-> model inputs.
-    std::vector<std::string> known;
-    for (const auto& i : m.inputs) known.push_back(i.name + (i.unit.empty() ? "" : " [" + i.unit + "]"));
-    const std::string inputs_are =
-        m.inputs.empty() ? "the model has no inputs" : "the model's inputs: " + join_names(known);
-    std::vector<std::string> unknown;
-    for (std::size_t k = 1; k < header.size(); ++k)
-      if (m.input_index(header[k]) < 0) unknown.push_back(header[k]);
-    if (!unknown.empty())
-      throw InputProblem(path + ":" + std::to_string(header_line) + ": column" + (unknown.size() > 1 ? "s " : " ") +
-                         join_names(unknown) + (unknown.size() > 1 ? " are not inputs" : " is not an input") +
-                         " of " + m.where() + " (" + inputs_are + ")");
-    column_.assign(m.inputs.size(), -1);
-    std::vector<std::string> missing;
-    for (std::size_t i = 0; i < m.inputs.size(); ++i) {
-      const auto it = std::find(header.begin() + 1, header.end(), m.inputs[i].name);
-      if (it == header.end()) {
-        missing.push_back(m.inputs[i].name);
-      } else {
-        column_[i] = static_cast<int>(it - header.begin()) - 1;
-      }
-    }
-    if (!missing.empty())
-      throw InputProblem(path + ":" + std::to_string(header_line) + ": no column for model input" +
-                         (missing.size() > 1 ? "s " : " ") + join_names(missing) + " of " + m.where() +
-                         " (every input needs a column; " + inputs_are + ")");
-    // Declared ranges (the model file's inputs: {range: [min, max]}).
-    for (std::size_t i = 0; i < m.inputs.size(); ++i) {
-      const auto& info = m.inputs[i];
-      const auto& v = values_[static_cast<std::size_t>(column_[i])];
-      for (std::size_t r = 0; r < v.size(); ++r)
-        if (v[r] < info.min || v[r] > info.max)
-          throw InputProblem(path + ":" + std::to_string(lines_[r]) + ": column '" + info.name + "': " + fmt_g(v[r]) +
-                             (info.unit.empty() || info.unit == "1" ? "" : " " + info.unit) + " is outside the input's declared range [" +
-                             fmt_g(info.min) + ", " + fmt_g(info.max) + "] (" + m.where() + ")");
-    }
-  }
-
-  bool empty() const { return t_.empty(); }
-  double first() const { return t_.front(); }
-  double last() const { return t_.back(); }
-
-  void evaluate(double t, Data& d) const {
-    if (t_.empty()) return;
-    const std::size_t n = t_.size();
-    std::size_t k0 = 0, k1 = 0;
-    bool hold = false;
-    if (n == 1 || t < t_.front()) {
-      hold = true;
-    } else if (t > t_.back()) {
-      hold = true;
-      k0 = n - 1;
-    } else {
-      k1 = static_cast<std::size_t>(std::lower_bound(t_.begin(), t_.end(), t) - t_.begin());
-      if (k1 == 0) k1 = 1;
-      k0 = k1 - 1;
-    }
-    for (std::size_t i = 0; i < column_.size(); ++i) {
-      const auto& v = values_[static_cast<std::size_t>(column_[i])];
-      const auto e = static_cast<Eigen::Index>(i);
-      if (hold) {
-        d.input_value[e] = v[k0];
-        d.input_rate[e] = 0.0;
-      } else {
-        const double h = t_[k1] - t_[k0];
-        const double s = (v[k1] - v[k0]) / h;
-        d.input_value[e] = v[k0] + s * (t - t_[k0]);
-        d.input_rate[e] = s;
-      }
-      d.input_accel[e] = 0.0;
-    }
-  }
-
- private:
-  std::string path_;
-  std::vector<double> t_;
-  std::vector<int> lines_;                   // file line of each row
-  std::vector<std::vector<double>> values_;  // per column after t
-  std::vector<int> column_;                  // per model input: its column in values_
-};
 
 // ---- output ---------------------------------------------------------------------------------
 
@@ -617,11 +457,11 @@ int run_simulate(const SimulateOptions& o) {
   if (!(io.alpha >= 0.0)) return fail2("--alpha must be >= 0 (0: chosen from the mass matrix)");
 
   // Inputs.
-  InputTable inputs;
+  twin::models::InputTable inputs;
   if (!o.inputs.empty()) {
     try {
-      inputs = InputTable(o.inputs, m);
-    } catch (const InputProblem& e) {
+      inputs = twin::models::InputTable::load_csv(o.inputs, m);
+    } catch (const std::invalid_argument& e) {
       return fail2(e.what());
     }
   } else if (!m.inputs.empty()) {

@@ -83,6 +83,10 @@ class FormulationBase : public Integrator {
     // An update of exactly zero solved the equations (a linear system without forces: the
     // predictor is the solution); theta would be 0/0 on the next.
     if (update == 0.0) return true;
+    // An update at round-off (below 1e3 eps |q|) leaves nothing to gain: the iteration has
+    // converged even where theta, a ratio of round-off values, reads >= 1 (a force that
+    // switches in the step, held at the switch: the car's brake pads as it stops).
+    if (update < 1e3 * std::numeric_limits<double>::epsilon() * std::max(1.0, q_scale)) return true;
     const double theta = previous < std::numeric_limits<double>::infinity() ? update / previous : 0.5;
     if (!(theta < 1.0)) return false;
     return below_tolerance(theta / (1.0 - theta) * update, q_scale, qdd_scale, dt);

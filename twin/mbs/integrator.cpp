@@ -46,10 +46,16 @@ bool Integrator::conform_to_independent(Data&, Eigen::MatrixXd*) {
   throw std::logic_error(model_->where() + ": conform_to_independent needs the matrix-R formulation");
 }
 
+bool Integrator::conform_velocities(Data&) {
+  throw std::logic_error(model_->where() + ": conform_velocities needs the matrix-R formulation");
+}
+
 const Eigen::MatrixXd& Integrator::last_independent_basis() const {
   static const Eigen::MatrixXd none;
   return none;
 }
+
+bool Integrator::independent_tangents(Eigen::MatrixXd&, Eigen::MatrixXd&, Eigen::MatrixXd&) { return false; }
 
 std::unique_ptr<Integrator> make_integrator(std::shared_ptr<const Model> model, const IntegratorOptions& o) {
   switch (o.formulation) {

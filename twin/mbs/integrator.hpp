@@ -85,6 +85,10 @@ class Integrator {
   // R given, writes R = dq/dz (nq x nz) there. False when the position problem does not
   // converge (d is then left as it was). Matrix-R only: the others throw std::logic_error.
   virtual bool conform_to_independent(Data& d, Eigen::MatrixXd* R);
+  // conform_to_independent for the coordinates and velocities only, without R and the
+  // accelerations (one solve for qd instead of nz for R): what a sensor of velocities at
+  // a nearby state needs. Leaves last_independent_basis() as it was.
+  virtual bool conform_velocities(Data& d);
   // R = dq/dz of the last position and velocity problems this integrator solved: at the
   // last iterate of the last step (within O(its last update) of R at the step's end,
   // 1e-8 close), or at the state of the last conform_to_independent(). Empty before any.
@@ -93,6 +97,14 @@ class Integrator {
   // what an accelerometer reads at a state an observer made up (a sigma point, a
   // perturbed state), whose d.qdd came from the kinematics. d must be consistent.
   virtual void solve_dynamics(Data& d) = 0;
+  // The mass, damping and stiffness of the equations of motion in the independent
+  // coordinates, M_bar = R^T M R, C_bar = R^T C R, K_bar = R^T K R (nz x nz), with the
+  // force elements' tangents C = -dQ/dqd, K = -dQ/dq as the last step's Newton iteration
+  // took them (at its first iterate, symmetric parts) and R of its last iterate: the
+  // linearization an errorEKF's transition needs (the derivatives of R and of the
+  // constraint forces left out). False before any step, and for formulations without
+  // independent coordinates.
+  virtual bool independent_tangents(Eigen::MatrixXd& M_bar, Eigen::MatrixXd& C_bar, Eigen::MatrixXd& K_bar);
 
  protected:
   Integrator(std::shared_ptr<const Model> m, IntegratorOptions o)

@@ -94,11 +94,59 @@ class MatrixR final : public FormulationBase {
     z_ = zd_ = zdd_ = zdd_n_ = zpred_d_ = ez_ = f_ = dz_ = Eigen::VectorXd::Zero(nz);
     e_ = end_q_ = end_qd_ = prev_qdd_ = Eigen::VectorXd::Zero(model_->nq);
     history_ = false;
+    stepped_ = false;
     ready_ = true;
   }
 
   const std::vector<int>& independent() const override { return z_idx_; }
   const Eigen::MatrixXd& last_independent_basis() const override { return R_; }
+
+  bool independent_tangents(Eigen::MatrixXd& M_bar, Eigen::MatrixXd& C_bar, Eigen::MatrixXd& K_bar) override {
+    if (!stepped_) return false;
+    const int nz = static_cast<int>(z_idx_.size());
+    // System::tangent_add(cc, ck) adds (M + cc C + ck K) v: three passes give M, C and K.
+    auto project = [&](double cc, double ck, Eigen::MatrixXd& out) {
+      for (int k = 0; k < nz; ++k) {
+        MR_.col(k).setZero();
+        sys_.tangent_add(cc, ck, R_.col(k).data(), MR_.col(k).data());
+      }
+      out.noalias() = R_.transpose().lazyProduct(MR_);
+    };
+    project(0.0, 0.0, M_bar);
+    if (model_->forces.empty()) {
+      C_bar = K_bar = Eigen::MatrixXd::Zero(nz, nz);
+      return true;
+    }
+    project(1.0, 0.0, C_bar);
+    C_bar -= M_bar;
+    project(0.0, 1.0, K_bar);
+    K_bar -= M_bar;
+    return true;
+  }
+
+  bool conform_velocities(Data& d) override {
+    if (!ready_) throw std::logic_error(model_->where() + ": matrix-R: initialize() first");
+    step_dt_ = 0.0;
+    save_start(d);
+    for (size_t k = 0; k < z_idx_.size(); ++k) z_[static_cast<Eigen::Index>(k)] = d.q[z_idx_[k]];
+    if (!positions(d, d.t, true)) {
+      d.q = start_q_;
+      d.qd = start_qd_;
+      d.qdd = start_qdd_;
+      return false;
+    }
+    // qd = R zd + s_v with R = G^-1 B^T: one solve of G qd = B^T zd.
+    sys_.eval_time_terms(ctx(d, d.q, d.qd, d.t));
+    bzd_.setZero(model_->nq);
+    for (size_t k = 0; k < z_idx_.size(); ++k) bzd_[z_idx_[k]] = d.qd[z_idx_[k]];
+    sys_.solve(bzd_.data(), d.qd.data());
+    if (sys_.rheonomic()) {
+      c_ = -sys_.phi_t;
+      least_squares(c_, sv_);
+      d.qd += sv_;
+    }
+    return true;
+  }
 
   bool conform_to_independent(Data& d, Eigen::MatrixXd* R) override {
     if (!ready_) throw std::logic_error(model_->where() + ": matrix-R: initialize() first");
@@ -219,6 +267,7 @@ class MatrixR final : public FormulationBase {
       d.qd += e_;
     }
     d.t = t1;
+    stepped_ = true;
     record_history(d, dt);
     advance_force_states(d, dt);
     rep.factorizations = factorizations_;
@@ -291,12 +340,14 @@ class MatrixR final : public FormulationBase {
   }
 
   bool ready_ = false;
+  bool stepped_ = false;  // a step evaluated the force tangents
   int factorizations_ = 0;
   std::vector<int> z_idx_;
   Eigen::MatrixXd R_, MR_, T_, T1_;
   Eigen::VectorXd z_, zd_, zdd_, f_, dz_, e_;
   Eigen::VectorXd zdd_n_, zpred_d_, ez_;  // zdd at t_n, zd_n + dt zdd_n, correction of the predictor
   Eigen::VectorXd s_, sv_, c_;
+  Eigen::VectorXd bzd_;  // conform_velocities: B^T zd
 };
 
 }  // namespace

@@ -63,11 +63,11 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   }
   ObserverConfig c;
   c.source = source_name;
-  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth"}, "the observer file");
+  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth", "inputs", "chassis"}, "the observer file");
   if (!root["format"] || root["format"].as<std::string>() != kObserverFormat)
     r.fail(root["format"] ? root["format"] : root, std::string("field 'format': expected ") + kObserverFormat);
   if (const auto f = root["filter"]) {
-    r.keys(f, {"kind", "dt", "acceleration_psd", "gate", "gate_probability", "force_estimation", "force_psd"}, "'filter'");
+    r.keys(f, {"kind", "dt", "acceleration_psd", "gate", "gate_probability", "force_estimation", "force_psd", "transition", "independent"}, "'filter'");
     if (f["kind"]) {
       try {
         c.kind = parse_filter_kind(r.text(f["kind"], "kind"));
@@ -86,6 +86,19 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
     }
     if (f["force_estimation"]) c.force_estimation = r.flag(f["force_estimation"], "force_estimation");
     if (f["force_psd"]) c.force_psd = r.number(f["force_psd"], "force_psd");
+    if (const auto ind = f["independent"]) {
+      if (!ind.IsSequence() || ind.size() == 0) r.fail(ind, "field 'independent': expected a list of coordinate names");
+      for (const auto& item : ind) c.independent.push_back(r.text(item, "independent"));
+    }
+    if (f["transition"]) {
+      const std::string t = r.text(f["transition"], "transition");
+      if (t == "constant_velocity")
+        c.transition = FilterOptions::Transition::constant_velocity;
+      else if (t == "tangent")
+        c.transition = FilterOptions::Transition::tangent;
+      else
+        r.fail(f["transition"], "field 'transition': expected constant_velocity or tangent, got '" + t + "'");
+    }
     if (!(c.dt >= 0.0)) r.fail(f["dt"], "field 'dt': must be positive");
     if (!(c.acceleration_psd >= 0.0)) r.fail(f["acceleration_psd"], "field 'acceleration_psd': must be >= 0");
     if (!(c.gate >= 0.0)) r.fail(f, "field 'gate': must be >= 0");
@@ -105,13 +118,13 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   for (const auto& kv : sensors) {
     const std::string name = kv.first.as<std::string>();
     const YAML::Node& n = kv.second;
-    r.keys(n, {"channel", "kind", "coordinate", "body", "at", "axis", "sigma", "rate", "gravity"}, "sensor '" + name + "'");
+    r.keys(n, {"channel", "kind", "coordinate", "body", "at", "axis", "sigma", "rate", "gravity", "relative_to", "to", "site", "direction"}, "sensor '" + name + "'");
     ObserverSensor os;
     os.spec.name = name;
     if (!n["channel"]) r.fail(n, "sensor '" + name + "': missing key 'channel' (the session channel it reads)");
     os.channel = r.text(n["channel"], "channel");
     if (!channels.insert(os.channel).second) r.fail(n["channel"], "sensor '" + name + "': channel '" + os.channel + "' is read by another sensor");
-    if (!n["kind"]) r.fail(n, "sensor '" + name + "': missing key 'kind' (encoder, gyroscope, accelerometer or position)");
+    if (!n["kind"]) r.fail(n, "sensor '" + name + "': missing key 'kind' (encoder, gyroscope, accelerometer, position, wheel_speed or distance)");
     try {
       os.spec.kind = parse_sensor_kind(r.text(n["kind"], "kind"));
     } catch (const std::invalid_argument& e) {
@@ -119,6 +132,7 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
     }
     if (n["coordinate"]) os.spec.coordinate = r.text(n["coordinate"], "coordinate");
     if (n["body"]) os.spec.body = r.text(n["body"], "body");
+    if (n["relative_to"]) os.spec.relative_to = r.text(n["relative_to"], "relative_to");
     auto vec = [&](const YAML::Node& v, const char* key) {
       if (!v.IsSequence() || v.size() < 1 || v.size() > 3) r.fail(v, "sensor '" + name + "': field '" + key + "': expected [x, y] or [x, y, z]");
       mbs::Vec3 out = mbs::Vec3::Zero();
@@ -127,6 +141,11 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
     };
     if (n["at"]) os.spec.at = vec(n["at"], "at");
     if (n["gravity"]) os.spec.gravity = vec(n["gravity"], "gravity");
+    if (n["to"]) os.spec.to = vec(n["to"], "to");
+    if (n["site"] && n["at"]) r.fail(n["site"], "sensor '" + name + "': give 'site' (reference world coordinates) or 'at' (body coordinates), not both");
+    if (n["direction"] && n["axis"]) r.fail(n["direction"], "sensor '" + name + "': give 'direction' or 'axis', not both");
+    if (n["site"]) os.spec.site = vec(n["site"], "site");
+    if (n["direction"]) os.spec.direction = vec(n["direction"], "direction");
     if (n["axis"]) os.spec.axis = static_cast<int>(r.number(n["axis"], "axis"));
     if (!n["sigma"]) r.fail(n, "sensor '" + name + "': missing key 'sigma' (standard deviation of its noise, SI units)");
     os.spec.sigma = r.number(n["sigma"], "sigma");
@@ -144,6 +163,18 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
       c.truth.push_back(tc);
     }
   }
+  if (const auto in = root["inputs"]) {
+    if (!in.IsMap()) r.fail(in, "'inputs' must map model inputs to {channel: CHANNEL}");
+    for (const auto& kv : in) {
+      InputChannel ic;
+      ic.input = kv.first.as<std::string>();
+      r.keys(kv.second, {"channel"}, "input '" + ic.input + "'");
+      if (!kv.second["channel"]) r.fail(kv.second, "input '" + ic.input + "': missing key 'channel' (the session channel that drives it)");
+      ic.channel = r.text(kv.second["channel"], "channel");
+      c.inputs.push_back(ic);
+    }
+  }
+  if (root["chassis"]) c.chassis = r.text(root["chassis"], "chassis");
   return c;
 }
 

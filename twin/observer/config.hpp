@@ -25,6 +25,14 @@ struct TruthChannels {
   std::string position, velocity;  // session channels ("" : none)
 };
 
+// A model input (by-wire steer, throttle, brake, ...) driven by a session channel: its
+// samples, converted from the channel's SI unit to the input's declared unit, linearly
+// interpolated between samples and held after the last.
+struct InputChannel {
+  std::string input;    // an input of the model
+  std::string channel;  // the session channel
+};
+
 struct ObserverConfig {
   std::string source;  // the file, for messages
   FilterKind kind = FilterKind::error_ekf;
@@ -33,10 +41,18 @@ struct ObserverConfig {
   double gate = 0.0;
   bool force_estimation = false;
   double force_psd = 1e3;
+  // The model's independent coordinates for the filter's state (solver.independent of the
+  // model file; empty: the model's own choice).
+  std::vector<std::string> independent;
+  FilterOptions::Transition transition = FilterOptions::Transition::constant_velocity;  // errorEKF
   // Standard deviations of the initial estimate, per independent coordinate.
   double sigma_position = 0.1, sigma_velocity = 0.1, sigma_acceleration = 10.0;
   std::vector<ObserverSensor> sensors;
   std::vector<TruthChannels> truth;
+  std::vector<InputChannel> inputs;
+  // The body whose velocities, angular rates and sideslip the estimate reports
+  // (ChassisStates; "": none).
+  std::string chassis;
 };
 
 ObserverConfig load_observer_config(const std::string& path);

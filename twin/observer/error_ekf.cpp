@@ -1,5 +1,6 @@
 #include "twin/observer/error_ekf.hpp"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -10,9 +11,8 @@ ErrorEkf::ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<Se
     : Filter(std::move(model), sensors, o) {}
 
 void ErrorEkf::propagate(double h) {
-  const mbs::StepReport rep = integ_->step(d_, h);
+  const mbs::StepReport rep = step(d_, h);
   if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
-  ++counts_.steps;
   basis_fresh_ = true;
   // F = [I, h I; 0, I] (with force estimation [I, h I, h^2/2 I; 0, I, h I; 0, 0, I]):
   // P <- F P F^T + Q.
@@ -20,6 +20,17 @@ void ErrorEkf::propagate(double h) {
   if (F_.rows() != L) {
     F_ = Eigen::MatrixXd::Identity(L, L);
     Ft_ = F_;
+  }
+  if (options_.transition == FilterOptions::Transition::tangent && order_ == 2 && tangent_transition(h)) {
+    Ft_.noalias() = F_ * P_;
+    P_.noalias() = Ft_ * F_.transpose();
+    P_ = 0.5 * (P_ + P_.transpose());
+    add_plant_noise(h, P_);
+    return;
+  }
+  if (tangent_F_) {
+    F_.setIdentity();
+    tangent_F_ = false;
   }
   for (Eigen::Index k = 0; k < n; ++k) {
     F_(k, n + k) = h;
@@ -32,6 +43,32 @@ void ErrorEkf::propagate(double h) {
   P_.noalias() = Ft_ * F_.transpose();
   P_ = 0.5 * (P_ + P_.transpose());
   add_plant_noise(h, P_);
+}
+
+bool ErrorEkf::tangent_transition(double h) {
+  // The trapezoidal rule on M a + C v + K x = f over h, with T = M + h/2 C + h^2/4 K:
+  //   a0 = M^-1 (f - C v0 - K x0),
+  //   a1 = T^-1 (f - K x0 - (C + h K) v0 - (h/2 C + h^2/4 K) a0),
+  //   x1 = x0 + h v0 + h^2/4 (a0 + a1),  v1 = v0 + h/2 (a0 + a1):
+  // F = d(x1, v1)/d(x0, v0), A-stable as the step itself (undamped: |eigenvalues| = 1),
+  // where the explicit [I, hI; -h M^-1 K, I - h M^-1 C] grows for h w > 2 (stiff tires).
+  if (!integ_->independent_tangents(Mb_, Cb_, Kb_)) return false;
+  const Eigen::Index n = nz_;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> Mlu(Mb_);
+  const Eigen::MatrixXd T = Mb_ + 0.5 * h * Cb_ + 0.25 * h * h * Kb_, G = 0.5 * h * Cb_ + 0.25 * h * h * Kb_;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> Tlu(T);
+  Ma0x_ = Mlu.solve(Kb_);
+  Ma0v_ = Mlu.solve(Cb_);
+  const Eigen::MatrixXd a0x = -Ma0x_, a0v = -Ma0v_;
+  const Eigen::MatrixXd sx = a0x + Tlu.solve(-Kb_ - G * a0x);
+  const Eigen::MatrixXd sv = a0v + Tlu.solve(-(Cb_ + h * Kb_) - G * a0v);
+  if (!sx.allFinite() || !sv.allFinite()) return false;
+  F_.topLeftCorner(n, n) = Eigen::MatrixXd::Identity(n, n) + 0.25 * h * h * sx;
+  F_.topRightCorner(n, n) = h * Eigen::MatrixXd::Identity(n, n) + 0.25 * h * h * sv;
+  F_.bottomLeftCorner(n, n) = 0.5 * h * sx;
+  F_.bottomRightCorner(n, n) = Eigen::MatrixXd::Identity(n, n) + 0.5 * h * sv;
+  tangent_F_ = true;
+  return true;
 }
 
 void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) {
@@ -55,6 +92,9 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
   basis_fresh_ = false;
   bool velocities = false;
   for (int w : which) velocities = velocities || sensors_[static_cast<size_t>(w)].reads_velocities();
+  // (The tangent transition leaves R's derivatives out of F; H leaves them out too: V,
+  // 2 nz position and velocity problems, would cost several multibody steps.)
+  if (tangent_F_) velocities = false;
   if (velocities) {
     V_.resize(n, nz_);
     for (int k = 0; k < nz_; ++k) {
@@ -63,7 +103,7 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
       for (int s = 0; s < 2; ++s) {
         scratch_ = d_;
         scratch_.q[i] += s == 0 ? eps : -eps;
-        if (!integ_->conform_to_independent(scratch_, nullptr))
+        if (!integ_->conform_velocities(scratch_))
           throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
         if (s == 0)
           V_.col(k) = scratch_.qd;
@@ -78,16 +118,28 @@ void ErrorEkf::linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eige
   bool accelerations = false;
   for (Eigen::Index a = 0; a < m; ++a) {
     const Sensor& s = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])];
-    if (s.reads_accelerations()) {
+    if (s.reads_accelerations() && order_ == 2 && !tangent_F_) {
       accelerations = true;  // (rows below)
       continue;
     }
     yhat[a] = s.measure(d_);
     s.gradients(d_, hq_.data(), hqd_.data(), hqdd_.data());
-    H.row(a).head(nz_) = hq_.transpose() * R_;
+    H.block(a, 0, 1, nz_) = hq_.transpose() * R_;
     if (s.reads_velocities()) {
-      H.row(a).head(nz_) += hqd_.transpose() * V_;
-      H.row(a).tail(nz_) = hqd_.transpose() * R_;
+      if (velocities) H.block(a, 0, 1, nz_) += hqd_.transpose() * V_;
+      H.block(a, nz_, 1, nz_) = hqd_.transpose() * R_;
+    }
+    // With force estimation the accelerations are states: an accelerometer reads
+    // qdd = R zdd + (the dependent accelerations' share of z and zd, left out as F leaves
+    // out the dynamics' dependence on them), and its axis turns with q.
+    if (s.reads_accelerations() && order_ == 3) H.block(a, 2 * nz_, 1, nz_) = hqdd_.transpose() * R_;
+    // With the tangent transition, the dynamics' own linearization: zdd moves by
+    // -M^-1 (K dz + C dzd) (F's approximation: R's and the constraint forces' derivatives
+    // left out), and qdd by R dzdd. d_.qdd holds the dynamics' accelerations (the step's).
+    if (s.reads_accelerations() && order_ == 2) {
+      const Eigen::RowVectorXd g = hqdd_.transpose() * R_;
+      H.block(a, 0, 1, nz_) -= g * Ma0x_;
+      H.block(a, nz_, 1, nz_) -= g * Ma0v_;
     }
   }
   if (accelerations) acceleration_rows(which, H, yhat);
@@ -139,9 +191,8 @@ void Ekf::propagate(double h) {
   read_x(d_, x0);
   if (form_ == Form::discrete) {
     base_ = d_;
-    mbs::StepReport rep = integ_->step(base_, h);
+    mbs::StepReport rep = step(base_, h);
     if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
-    ++counts_.steps;
     read_x(base_, x1);
     Fd_.resize(L, L);
     for (Eigen::Index j = 0; j < L; ++j) {
@@ -155,9 +206,8 @@ void Ekf::propagate(double h) {
       dx[j] = eps;
       if (!move(probe_, dx)) throw std::runtime_error(name() + ": the estimate does not assemble next to itself (singular position?)");
       dx[j] = 0.0;
-      rep = integ_->step(probe_, h);
+      rep = step(probe_, h);
       if (!rep.converged) throw std::runtime_error(name() + " linearization: " + rep.message);
-      ++counts_.steps;
       read_x(probe_, xj);
       Fd_.col(j) = (xj - x1) / eps;
     }
@@ -184,9 +234,8 @@ void Ekf::propagate(double h) {
     dx[j] = 0.0;
     A_.block(n, j, n, 1) = (up - down) / (2.0 * eps);
   }
-  const mbs::StepReport rep = integ_->step(d_, h);
+  const mbs::StepReport rep = step(d_, h);
   if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
-  ++counts_.steps;
   basis_fresh_ = true;
   // dP/dt = A P + P A^T + Qc, one RK4 step of h.
   const double q = options_.acceleration_psd;

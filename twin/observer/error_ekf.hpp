@@ -5,7 +5,9 @@
 // The estimate itself is the model's state: each prediction is one multibody step from
 // it; each correction adds the estimated error to z and zd, makes the dependent
 // coordinates follow and resets x to zero. So the filter never linearizes the dynamics
-// to propagate the mean, only the covariance, with F = [I, h I; 0, I] over h seconds.
+// to propagate the mean, only the covariance, with F = [I, h I; 0, I] over h seconds
+// (or, FilterOptions::transition, the trapezoidal rule's Jacobian on the model's mass,
+// damping and stiffness in z).
 #include "twin/observer/filter.hpp"
 
 namespace twin::observer {
@@ -19,6 +21,11 @@ class ErrorEkf : public Filter {
   void propagate(double h) override;
   void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) override;
   void acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat);
+  // F_ from the model's tangents (FilterOptions::Transition::tangent); false when the
+  // integrator has none yet.
+  bool tangent_transition(double h);
+  bool tangent_F_ = false;
+  Eigen::MatrixXd Mb_, Cb_, Kb_, Ma0x_, Ma0v_;  // M^-1 K, M^-1 C (the tangent transition's)
   bool basis_fresh_ = false;  // the integrator's last R is the estimate's (set by a step of d_)
   mbs::Data scratch_;
   Eigen::MatrixXd R_, V_, F_, Ft_;

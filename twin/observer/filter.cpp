@@ -38,6 +38,7 @@ void Filter::initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0) {
 
 void Filter::start(const mbs::Data& d0) {
   d_ = d0;
+  if (options_.inputs) options_.inputs(d_.t, d_);
   integ_->initialize(d_);
   nz_ = static_cast<int>(integ_->independent().size());
 }
@@ -54,6 +55,24 @@ void Filter::finish_start(const Eigen::VectorXd& sigma0) {
   saved_ = d_;
   counts_ = FilterCounts{};
   problem_.clear();
+}
+
+mbs::StepReport step_with_retries(mbs::Integrator& integ, mbs::Data& d, double h, const InputFunction& inputs, long& steps,
+                                  long& retries, int max_halvings) {
+  const mbs::Data start = max_halvings > 0 ? d : mbs::Data();
+  if (inputs) inputs(d.t + h, d);
+  ++steps;
+  mbs::StepReport rep = integ.step(d, h);
+  if (rep.converged || max_halvings <= 0) return rep;
+  d = start;
+  ++retries;
+  rep = step_with_retries(integ, d, 0.5 * h, inputs, steps, retries, max_halvings - 1);
+  if (!rep.converged) return rep;
+  return step_with_retries(integ, d, 0.5 * h, inputs, steps, retries, max_halvings - 1);
+}
+
+mbs::StepReport Filter::step(mbs::Data& d, double h) {
+  return step_with_retries(*integ_, d, h, options_.inputs, counts_.steps, counts_.retried);
 }
 
 void Filter::add_plant_noise(double h, Eigen::MatrixXd& P) const {

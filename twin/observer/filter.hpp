@@ -6,6 +6,7 @@
 // multibody steps; a correction that skips non-finite readings, gates outliers, applies
 // the Joseph-form update and checks the covariance it leaves.
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,6 +16,11 @@
 #include "twin/observer/sensor.hpp"
 
 namespace twin::observer {
+
+// Sets the model inputs (Data::input_value, input_rate, input_accel: by-wire steer,
+// throttle, brake, ...) of a state for time t; called before every multibody step with the
+// step's end time, and at initialize().
+using InputFunction = std::function<void(double t, mbs::Data& d)>;
 
 struct FilterOptions {
   mbs::IntegratorOptions integrator;  // the filters need Formulation::matrix_r
@@ -34,10 +40,19 @@ struct FilterOptions {
   // then read the estimated accelerations instead of the model's dynamics.
   bool force_estimation = false;
   double force_psd = 1e3;
+  // The errorEKF's transition F: constant velocity, [I, hI; 0, I] (Sanjurjo et al. 2017:
+  // the multibody step carries the dynamics of the mean, F only the covariance), or the
+  // trapezoidal rule's own Jacobian on the model's mass, damping and stiffness in the
+  // independent coordinates (Integrator::independent_tangents), for models whose stiff
+  // force elements (tires, suspension) couple coordinates that the sensors see apart.
+  enum class Transition { constant_velocity, tangent } transition = Transition::constant_velocity;
+  // The model inputs over time (empty: none, or the model has no inputs).
+  InputFunction inputs;
 };
 
 struct FilterCounts {
   long steps = 0;         // multibody integrations (every sigma point's)
+  long retried = 0;       // steps that failed and were retried in halves
   long updates = 0;       // corrections applied
   long measurements = 0;  // measurements applied
   long gated = 0;         // measurements rejected by the gate
@@ -88,6 +103,9 @@ class Filter {
   // shared update applies (the EKF's Jacobian; the sigma-point filters' statistical
   // linearization), and the predicted readings yhat.
   virtual void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) = 0;
+  // One multibody step of d by h: the inputs at d.t + h set first; the step counted; a
+  // step that fails is retried in halves (counts().retried).
+  mbs::StepReport step(mbs::Data& d, double h);
   // Q over h seconds, added to P.
   void add_plant_noise(double h, Eigen::MatrixXd& P) const;
   // z and zd of a state.
@@ -125,6 +143,13 @@ class Filter {
   mbs::Data saved_;
   Eigen::MatrixXd shift_R_, shift_MR_;  // shift()'s dq/dz and M dq/dz
 };
+
+// One multibody step of d by h with the inputs set for its end time. A step whose Newton
+// iteration fails (a brake pad that sticks, a tire coming to rest: forces that switch
+// within the step) is retried as two halves, down to h / 2^max_halvings, as twinctl
+// simulate does. Counts the integrations and the retries.
+mbs::StepReport step_with_retries(mbs::Integrator& integ, mbs::Data& d, double h, const InputFunction& inputs, long& steps,
+                                  long& retries, int max_halvings = 3);
 
 enum class FilterKind { error_ekf, ekf, cd_ekf, ukf, ssukf };
 FilterKind parse_filter_kind(const std::string& s);  // "errorekf" | "ekf" | "cdekf" | "ukf" | "ssukf"

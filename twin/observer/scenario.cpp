@@ -13,12 +13,13 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
 
 TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vector<SensorSpec>& sensors,
                         const mbs::IntegratorOptions& o, double dt, double duration, int every, std::uint64_t seed,
-                        const ProcessNoise& noise) {
+                        const ProcessNoise& noise, const InputFunction& inputs) {
   if (!(dt > 0.0) || !(duration > 0.0) || every < 1) throw std::invalid_argument("simulate_truth: dt, duration and every must be positive");
   std::vector<Sensor> compiled;
   for (const auto& s : sensors) compiled.emplace_back(*truth, s);
   auto integ = mbs::make_integrator(truth, o);
   mbs::Data d(*truth);
+  if (inputs) inputs(d.t, d);
   integ->initialize(d);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> unit(0.0, 1.0);
@@ -50,19 +51,32 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
   run.independent = z;
   const long steps = std::lround(duration / dt);
   run.t.reserve(static_cast<size_t>(steps) + 1);
+  // A sensor with a rate reads at the first step at or after each multiple of its period;
+  // the others every `every` steps.
+  std::vector<long> period_index(compiled.size(), 0);
   auto record = [&](bool read) {
     run.t.push_back(d.t);
     run.q.push_back(d.q);
     run.qd.push_back(d.qd);
     std::vector<Measurement> r;
-    if (read)
-      for (size_t k = 0; k < compiled.size(); ++k)
-        r.push_back({static_cast<int>(k), d.t, compiled[k].measure(d) + compiled[k].sigma() * unit(rng)});
+    for (size_t k = 0; k < compiled.size(); ++k) {
+      const double rate = compiled[k].spec().rate;
+      bool reads = read;
+      if (rate > 0.0) {
+        const long n = static_cast<long>(std::floor(d.t * rate + 1e-6));
+        reads = n > period_index[k];
+        if (reads) period_index[k] = n;
+      }
+      if (reads) r.push_back({static_cast<int>(k), d.t, compiled[k].measure(d) + compiled[k].sigma() * unit(rng)});
+    }
     run.readings.push_back(std::move(r));
   };
-  record(false);
+  run.t.push_back(d.t);  // t = 0: the initial state, no readings
+  run.q.push_back(d.q);
+  run.qd.push_back(d.qd);
+  run.readings.emplace_back();
   for (long i = 1; i <= steps; ++i) {
-    const mbs::StepReport rep = integ->step(d, dt);
+    const mbs::StepReport rep = step_with_retries(*integ, d, dt, inputs, run.steps, run.retried);
     if (!rep.converged) throw std::runtime_error("simulate_truth: " + rep.message);
     d.t = static_cast<double>(i) * dt;  // no drift of the step times
     if (q > 0.0) {

@@ -12,7 +12,9 @@ SensorKind parse_sensor_kind(const std::string& s) {
   if (s == "gyroscope" || s == "gyro") return SensorKind::gyroscope;
   if (s == "accelerometer") return SensorKind::accelerometer;
   if (s == "position") return SensorKind::position;
-  throw std::invalid_argument("unknown sensor kind '" + s + "' (expected encoder, gyroscope, accelerometer or position)");
+  if (s == "wheel_speed") return SensorKind::wheel_speed;
+  if (s == "distance") return SensorKind::distance;
+  throw std::invalid_argument("unknown sensor kind '" + s + "' (expected encoder, gyroscope, accelerometer, position, wheel_speed or distance)");
 }
 
 std::string to_string(SensorKind k) {
@@ -21,6 +23,8 @@ std::string to_string(SensorKind k) {
     case SensorKind::gyroscope: return "gyroscope";
     case SensorKind::accelerometer: return "accelerometer";
     case SensorKind::position: return "position";
+    case SensorKind::wheel_speed: return "wheel_speed";
+    case SensorKind::distance: return "distance";
   }
   return "?";
 }
@@ -32,7 +36,37 @@ void add_support(const mbs::LocalExpr& e, int dim, std::vector<int>& out) {
     for (int k = 0; k < dim; ++k) out.push_back(t.coord + k);
 }
 
+void add_support(const mbs::BodyInfo& b, int dim, std::vector<int>& out) {
+  add_support(b.origin, dim, out);
+  for (const auto& e : b.basis) add_support(e, dim, out);
+}
+
+// A point of a body at local coordinates `at` on its frame (origin + at_k basis_k).
+mbs::Vec3 body_point(const mbs::BodyInfo& b, const mbs::Vec3& at, const double* q) {
+  mbs::Vec3 p = b.origin.value(q);
+  for (size_t k = 0; k < b.basis.size() && k < 3; ++k) p += at[static_cast<Eigen::Index>(k)] * b.basis[k].value(q);
+  return p;
+}
+
+// Planar angular rate of a body: its first basis vector u turns at (u x ud)_z / |u|^2.
+double planar_rate(const mbs::BodyInfo& b, const double* q, const double* qd) {
+  const mbs::Vec3 u = b.basis[0].value(q), ud = b.basis[0].rate(qd);
+  return (u.x() * ud.y() - u.y() * ud.x()) / u.squaredNorm();
+}
+
 }  // namespace
+
+mbs::Vec3 angular_velocity(const mbs::BodyInfo& b, const double* q, const double* qd, mbs::Mat3* frame) {
+  // Ud = [w]x U for any rigid frame U (orthonormal or not): [w]x = Ud U^-1.
+  mbs::Mat3 U, Ud;
+  for (int k = 0; k < 3; ++k) {
+    U.col(k) = b.basis[static_cast<size_t>(k)].value(q);
+    Ud.col(k) = b.basis[static_cast<size_t>(k)].rate(qd);
+  }
+  const mbs::Mat3 A = Ud * U.inverse();
+  if (frame) *frame = U;
+  return {0.5 * (A(2, 1) - A(1, 2)), 0.5 * (A(0, 2) - A(2, 0)), 0.5 * (A(1, 0) - A(0, 1))};
+}
 
 Sensor::Sensor(const mbs::Model& m, const SensorSpec& spec) : m_(&m), spec_(spec) {
   const std::string who = "sensor '" + spec.name + "' (" + to_string(spec.kind) + ")";
@@ -40,25 +74,59 @@ Sensor::Sensor(const mbs::Model& m, const SensorSpec& spec) : m_(&m), spec_(spec
     throw std::invalid_argument(who + ": sigma must be positive and finite, got " + std::to_string(spec.sigma));
   if (!(spec.rate >= 0.0) || !std::isfinite(spec.rate))
     throw std::invalid_argument(who + ": rate must be >= 0 Hz (0: every filter step), got " + std::to_string(spec.rate));
-  if (spec.kind == SensorKind::encoder) {
+  auto find_body = [&](const std::string& name, const char* field) -> const mbs::BodyInfo* {
+    for (const auto& b : m.bodies)
+      if (b.name == name) return &b;
+    throw std::invalid_argument(who + ": unknown body '" + name + "' (field '" + field + "') in " + m.where());
+  };
+  if (spec.kind == SensorKind::encoder || (spec.kind == SensorKind::wheel_speed && !spec.coordinate.empty())) {
     coord_ = m.coordinate_index(spec.coordinate);
     if (coord_ < 0) throw std::invalid_argument(who + ": unknown coordinate '" + spec.coordinate + "' in " + m.where());
     support_ = {coord_};
   } else {
-    for (const auto& b : m.bodies)
-      if (b.name == spec.body) body_ = &b;
-    if (!body_) throw std::invalid_argument(who + ": unknown body '" + spec.body + "' in " + m.where());
+    if (spec.body.empty())
+      throw std::invalid_argument(who + ": needs 'body'" + (spec.kind == SensorKind::wheel_speed ? " (or 'coordinate': a rotor's spin)" : ""));
+    body_ = find_body(spec.body, "body");
     const int axes = spec.kind == SensorKind::position ? m.dim : static_cast<int>(body_->basis.size());
-    if (spec.axis < 0 || spec.axis >= axes || (spec.kind == SensorKind::gyroscope && m.dim == 2 && spec.axis != 0))
-      throw std::invalid_argument(who + ": axis " + std::to_string(spec.axis) + " out of range (0 to " +
-                                  std::to_string(axes - 1) + (m.dim == 2 ? "; planar gyroscopes read about z: 0" : "") + ")");
+    if (spec.kind == SensorKind::gyroscope || spec.kind == SensorKind::accelerometer || spec.kind == SensorKind::position)
+      if (spec.axis < 0 || spec.axis >= axes || (spec.kind == SensorKind::gyroscope && m.dim == 2 && spec.axis != 0))
+        throw std::invalid_argument(who + ": axis " + std::to_string(spec.axis) + " out of range (0 to " +
+                                    std::to_string(axes - 1) + (m.dim == 2 ? "; planar gyroscopes read about z: 0" : "") + ")");
     if (m.dim == 3 && spec.kind == SensorKind::gyroscope && body_->basis.size() < 3)
       throw std::invalid_argument(who + ": body '" + spec.body + "' has no full frame (a spatial gyroscope needs three basis vectors)");
-    add_support(body_->origin, m.dim, support_);
-    for (const auto& e : body_->basis) add_support(e, m.dim, support_);
+    if (spec.kind == SensorKind::wheel_speed) {
+      if (m.dim != 2)
+        throw std::invalid_argument(who + ": a spatial wheel speed reads the rotor's spin coordinate: give 'coordinate' instead of 'body'");
+      if (body_->basis.empty()) throw std::invalid_argument(who + ": body '" + spec.body + "' has no basis vector to turn");
+    }
+    if (!spec.relative_to.empty()) {
+      other_ = find_body(spec.relative_to, "relative_to");
+      if (spec.kind == SensorKind::wheel_speed && other_->basis.empty())
+        throw std::invalid_argument(who + ": body '" + spec.relative_to + "' has no basis vector to turn");
+      add_support(*other_, m.dim, support_);
+    }
+    add_support(*body_, m.dim, support_);
     std::sort(support_.begin(), support_.end());
     support_.erase(std::unique(support_.begin(), support_.end()), support_.end());
   }
+  at_ = spec.at;
+  if (body_ && spec.axis >= 0 && spec.axis < 3) axis_[spec.axis] = 1.0;
+  // Reference-configuration world coordinates -> a body's local coefficients.
+  const Eigen::Index n = m.dim;
+  auto local = [&](const mbs::BodyInfo& b, const mbs::Vec3& w, bool is_point) {
+    if (static_cast<Eigen::Index>(b.basis.size()) < n)
+      throw std::invalid_argument(who + ": body '" + b.name + "' has no full frame; give 'at' and 'axis' in its basis vectors");
+    const Eigen::MatrixXd X = b.basis_ref.topLeftCorner(n, n);
+    mbs::Vec3 c = mbs::Vec3::Zero();
+    c.head(n) = Eigen::FullPivLU<Eigen::MatrixXd>(X).solve((is_point ? mbs::Vec3(w - b.origin_ref) : w).head(n));
+    return c;
+  };
+  if (body_ && spec.site.head(n).allFinite()) at_ = local(*body_, spec.site, true);
+  if (body_ && spec.direction.head(n).allFinite()) {
+    if (!(spec.direction.head(n).norm() > 0.0)) throw std::invalid_argument(who + ": 'direction' must not be zero");
+    axis_ = local(*body_, spec.direction, false);
+  }
+  if (spec.kind == SensorKind::distance) to_ = other_ ? local(*other_, spec.to, true) : spec.to;
   gravity_ = spec.gravity.allFinite() ? spec.gravity : m.gravity;
   xq_ = xqd_ = xqdd_ = Eigen::VectorXd::Zero(m.nq);
 }
@@ -68,32 +136,27 @@ double Sensor::h(const double* q, const double* qd, const double* qdd) const {
   switch (spec_.kind) {
     case SensorKind::encoder: return q[coord_];
     case SensorKind::gyroscope: {
-      if (m.dim == 2) {
-        // Planar: the body's first basis vector u turns at (u x ud)_z / |u|^2.
-        const mbs::Vec3 u = body_->basis[0].value(q), ud = body_->basis[0].rate(qd);
-        return (u.x() * ud.y() - u.y() * ud.x()) / u.squaredNorm();
-      }
-      // Spatial: Ud = [w]x U for any rigid frame U (orthonormal or not): [w]x = Ud U^-1.
-      mbs::Mat3 U, Ud;
-      for (int k = 0; k < 3; ++k) {
-        U.col(k) = body_->basis[static_cast<size_t>(k)].value(q);
-        Ud.col(k) = body_->basis[static_cast<size_t>(k)].rate(qd);
-      }
-      const mbs::Mat3 A = Ud * U.inverse();
-      const mbs::Vec3 w(0.5 * (A(2, 1) - A(1, 2)), 0.5 * (A(0, 2) - A(2, 0)), 0.5 * (A(1, 0) - A(0, 1)));
-      return w.dot(U.col(spec_.axis).normalized());
+      if (m.dim == 2) return planar_rate(*body_, q, qd);
+      mbs::Mat3 U;
+      const mbs::Vec3 w = angular_velocity(*body_, q, qd, &U);
+      return w.dot((U * axis_).normalized());
     }
     case SensorKind::accelerometer: {
       mbs::Vec3 a = body_->origin.rate(qdd);
-      for (size_t k = 0; k < body_->basis.size() && k < 3; ++k) a += spec_.at[static_cast<Eigen::Index>(k)] * body_->basis[k].rate(qdd);
-      const mbs::Vec3 axis = body_->basis[static_cast<size_t>(spec_.axis)].value(q).normalized();
+      mbs::Vec3 axis = mbs::Vec3::Zero();
+      for (size_t k = 0; k < body_->basis.size() && k < 3; ++k) {
+        a += at_[static_cast<Eigen::Index>(k)] * body_->basis[k].rate(qdd);
+        axis += axis_[static_cast<Eigen::Index>(k)] * body_->basis[k].value(q);
+      }
+      axis.normalize();
       return (a - gravity_).dot(axis);
     }
-    case SensorKind::position: {
-      mbs::Vec3 p = body_->origin.value(q);
-      for (size_t k = 0; k < body_->basis.size() && k < 3; ++k) p += spec_.at[static_cast<Eigen::Index>(k)] * body_->basis[k].value(q);
-      return p[spec_.axis];
-    }
+    case SensorKind::position: return body_point(*body_, at_, q)[spec_.axis];
+    case SensorKind::wheel_speed:
+      if (coord_ >= 0) return qd[coord_];
+      return planar_rate(*body_, q, qd) - (other_ ? planar_rate(*other_, q, qd) : 0.0);
+    case SensorKind::distance:
+      return (body_point(*body_, at_, q) - (other_ ? body_point(*other_, to_, q) : to_)).norm();
   }
   return 0.0;
 }
@@ -121,6 +184,10 @@ void Sensor::gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd
   };
   if (spec_.kind == SensorKind::encoder) {
     hq[coord_] = 1.0;
+    return;
+  }
+  if (spec_.kind == SensorKind::wheel_speed && coord_ >= 0) {
+    hqd[coord_] = 1.0;
     return;
   }
   diff(xq_, hq);

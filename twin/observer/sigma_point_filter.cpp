@@ -73,9 +73,8 @@ void SigmaPointFilter::propagate(double h) {
     p = d_;
     if (i > 0 && !shift(p, S * U_.col(i)))
       throw std::runtime_error(name() + ": sigma point " + std::to_string(i) + " does not assemble at t = " + std::to_string(d_.t) + " s");
-    const mbs::StepReport rep = integ_->step(p, h);
+    const mbs::StepReport rep = step(p, h);
     if (!rep.converged) throw std::runtime_error(name() + " prediction of sigma point " + std::to_string(i) + ": " + rep.message);
-    ++counts_.steps;
     read_x(p, X_.col(i));
   }
   const Eigen::VectorXd mean = X_ * wm_;

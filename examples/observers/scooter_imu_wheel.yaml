@@ -1,0 +1,28 @@
+# The kick-scooter (twin/models/scooter.yaml) over its seven-step track, observed through
+# the seed study's accelerometers (handlebar, footrest, fork), a frame gyroscope and a
+# front wheel-speed sensor (docs/observers.md, "Vehicles"):
+#   build/bin/twinctl observer-session twin/models/scooter.yaml \
+#       --observer examples/observers/scooter_imu_wheel.yaml --duration 8 --out /tmp/scooter
+#   build/bin/twinctl estimate --model twin/models/scooter.yaml --set bodies.frame_and_rider.mass=14+70 \
+#       --session /tmp/scooter/session.yaml --observer examples/observers/scooter_imu_wheel.yaml \
+#       --out /tmp/scooter/estimate.csv
+# The filter's model has a 70 kg rider; the truth's weighs 80 kg.
+format: twin-observer/1
+description: scooter, accelerometers on handlebar, footrest and fork, frame gyroscope at 1 kHz, front wheel speed at 100 Hz
+filter:
+  kind: errorekf
+  dt: 0.0005                 # s
+  acceleration_psd: 10       # (unit/s^2)^2 s on every independent coordinate
+  gate_probability: 0.9999
+initial_sigma: {position: 0.001, velocity: 0.05}
+chassis: frame_and_rider
+sensors:
+  # Vertical accelerometers where the seed study had them (sites and directions in the
+  # model file's reference configuration: x forward, y up).
+  handlebar: {channel: acc.handlebar, kind: accelerometer, body: frame_and_rider, site: [0.80 - 0.95*sin(15*deg), 0.1 + 0.95*cos(15*deg)],
+              direction: [0, 1], sigma: 0.05, gravity: [0, -9.81]}
+  footrest: {channel: acc.footrest, kind: accelerometer, body: frame_and_rider, site: [0.40, 0.14], direction: [0, 1], sigma: 0.05,
+             gravity: [0, -9.81]}
+  fork: {channel: acc.fork, kind: accelerometer, body: fork, site: [0.80, 0.1], direction: [0, 1], sigma: 0.05, gravity: [0, -9.81]}
+  pitch: {channel: gyro.frame, kind: gyroscope, body: frame_and_rider, sigma: 0.002}
+  front_wheel: {channel: wheel.front, kind: wheel_speed, body: front_wheel, relative_to: fork, sigma: 0.05, rate: 100}

@@ -1,0 +1,184 @@
+// Sensors of vehicles (wheel speed, distance, sites and directions in the model file's
+// reference configuration), the chassis states read off an estimate, and sensors at their
+// own rates in a synthetic run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "twin/models/input_table.hpp"
+#include "twin/models/model_file.hpp"
+#include "twin/observer/chassis_states.hpp"
+#include "twin/observer/scenario.hpp"
+#include "twin/observer/sensor.hpp"
+
+namespace {
+
+using namespace twin;
+
+std::shared_ptr<const mbs::Model> load(const std::string& rel) {
+  return std::make_shared<const mbs::Model>(models::load_model(std::string(TWIN_SOURCE_DIR) + "/" + rel));
+}
+
+// The scooter assembled at its initial state, rolling at 6 km/h.
+struct Scooter {
+  std::shared_ptr<const mbs::Model> m = load("twin/models/scooter.yaml");
+  mbs::Data d{*m};
+  Scooter() {
+    auto integ = mbs::make_integrator(m, mbs::options_from(m->solver));
+    integ->initialize(d);
+  }
+};
+
+observer::SensorSpec spec(observer::SensorKind k, const std::string& body) {
+  observer::SensorSpec s;
+  s.name = "s";
+  s.kind = k;
+  s.body = body;
+  s.sigma = 1.0;
+  return s;
+}
+
+TEST(VehicleSensors, SiteAndDirectionAreTheModelFilesPointAndAxis) {
+  Scooter sc;
+  const double pi = std::acos(-1.0), deg = pi / 180.0;
+  // The handlebar (a frame point the model file writes in world coordinates).
+  observer::SensorSpec p = spec(observer::SensorKind::position, "frame_and_rider");
+  p.site = mbs::Vec3(0.80 - 0.95 * std::sin(15 * deg), 0.1 + 0.95 * std::cos(15 * deg), 0.0);
+  p.axis = 1;
+  EXPECT_NEAR(observer::Sensor(*sc.m, p).measure(sc.d), p.site.y(), 1e-9);
+  p.axis = 0;
+  EXPECT_NEAR(observer::Sensor(*sc.m, p).measure(sc.d), p.site.x(), 1e-9);
+  // At zero acceleration an accelerometer reads -g along its direction: 9.81 up, 0 forward,
+  // wherever the frame's basis vectors point (the first runs up the steering head).
+  sc.d.qdd.setZero();
+  observer::SensorSpec a = spec(observer::SensorKind::accelerometer, "frame_and_rider");
+  a.site = p.site;
+  a.direction = mbs::Vec3(0, 1, 0);
+  EXPECT_NEAR(observer::Sensor(*sc.m, a).measure(sc.d), 9.81, 1e-12);
+  a.direction = mbs::Vec3(1, 0, 0);
+  EXPECT_NEAR(observer::Sensor(*sc.m, a).measure(sc.d), 0.0, 1e-12);
+  a.direction = mbs::Vec3(0, 0, 0);
+  EXPECT_THROW(observer::Sensor(*sc.m, a), std::invalid_argument);
+}
+
+TEST(VehicleSensors, WheelSpeedReadsTheSpinRelativeToTheFork) {
+  Scooter sc;
+  // Rolling at v = 6 km/h on r = 0.1 m: the front wheel turns at -v / r relative to the
+  // fork (which translates); clockwise, seen with x forward and y up.
+  observer::SensorSpec w = spec(observer::SensorKind::wheel_speed, "front_wheel");
+  w.relative_to = "fork";
+  const observer::Sensor ws(*sc.m, w);
+  EXPECT_NEAR(ws.measure(sc.d), -(6.0 / 3.6) / 0.1, 1e-9);
+  // Its velocity gradient: the reading changes with the wheel's own velocities only
+  // through its support (a central difference against the closed form).
+  Eigen::VectorXd hq(sc.m->nq), hqd(sc.m->nq), hqdd(sc.m->nq);
+  ws.gradients(sc.d, hq.data(), hqd.data(), hqdd.data());
+  for (int i = 0; i < sc.m->nq; ++i) {
+    mbs::Data up = sc.d;
+    up.qd[i] += 1e-6;
+    EXPECT_NEAR(hqd[i], (ws.measure(up) - ws.measure(sc.d)) / 1e-6, 1e-5) << sc.m->coords[static_cast<size_t>(i)].name;
+  }
+  // A spatial wheel speed reads a rotor's spin coordinate.
+  auto car = load("twin/models/bywire_car.yaml");
+  mbs::Data d(*car);
+  d.qd[car->coordinate_index("theta_rl")] = 12.5;
+  observer::SensorSpec c = spec(observer::SensorKind::wheel_speed, "");
+  c.coordinate = "theta_rl";
+  EXPECT_EQ(observer::Sensor(*car, c).measure(d), 12.5);
+  c.coordinate.clear();
+  c.body = "knuckle_rl";
+  try {
+    observer::Sensor bad(*car, c);
+    FAIL() << "accepted a spatial wheel speed on a body";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("give 'coordinate'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(VehicleSensors, DistanceAlongTheSteeringHead) {
+  Scooter sc;
+  const double pi = std::acos(-1.0), deg = pi / 180.0;
+  // From the fork top G to the steering head's top St: 0.45 - 0.25 = 0.20 m.
+  observer::SensorSpec s = spec(observer::SensorKind::distance, "fork");
+  s.site = mbs::Vec3(0.80 - 0.25 * std::sin(15 * deg), 0.1 + 0.25 * std::cos(15 * deg), 0);
+  s.relative_to = "frame_and_rider";
+  s.to = mbs::Vec3(0.80 - 0.45 * std::sin(15 * deg), 0.1 + 0.45 * std::cos(15 * deg), 0);
+  EXPECT_NEAR(observer::Sensor(*sc.m, s).measure(sc.d), 0.20, 1e-9);
+  // To a world point: the front wheel centre's height over the floor.
+  s.body = "front_wheel";
+  s.site = mbs::Vec3(0.80, 0.1, 0);
+  s.relative_to.clear();
+  s.to = mbs::Vec3(0.80, 0.0, 0);
+  EXPECT_NEAR(observer::Sensor(*sc.m, s).measure(sc.d), 0.1, 1e-9);
+}
+
+TEST(ChassisStates, ReadsARigidMotionInChassisAxes) {
+  auto car = load("twin/models/bywire_car.yaml");
+  mbs::Data d(*car);
+  // The chassis at its reference pose (axes = world axes) moving at (10, 1, 0) m/s and
+  // yawing at 0.5 rad/s: ux' = w x ux = (0, 0.5, 0), uy' = (-0.5, 0, 0).
+  d.qd.setZero();
+  auto set = [&](const std::string& v, double x, double y, double z) {
+    d.qd[car->coordinate_index(v + ".x")] = x;
+    d.qd[car->coordinate_index(v + ".y")] = y;
+    d.qd[car->coordinate_index(v + ".z")] = z;
+  };
+  set("O", 10, 1, 0);
+  set("ux", 0, 0.5, 0);
+  set("uy", -0.5, 0, 0);
+  const observer::ChassisStates cs(*car, "chassis");
+  const std::vector<double> v = cs.read(d);
+  ASSERT_EQ(cs.names().size(), 7u);
+  EXPECT_NEAR(v[0], 10.0, 1e-12);
+  EXPECT_NEAR(v[1], 1.0, 1e-12);
+  EXPECT_NEAR(v[2], 0.0, 1e-12);
+  EXPECT_NEAR(v[3], 0.0, 1e-12);
+  EXPECT_NEAR(v[4], 0.0, 1e-12);
+  EXPECT_NEAR(v[5], 0.5, 1e-12);
+  EXPECT_NEAR(v[6], std::atan2(1.0, 10.0), 1e-12);
+  EXPECT_THROW(observer::ChassisStates(*car, "trailer"), std::invalid_argument);
+}
+
+TEST(SyntheticSessions, SensorsReadAtTheirOwnRates) {
+  auto m = load("examples/models/four_bar.yaml");
+  std::vector<observer::SensorSpec> s(2);
+  s[0].name = "every_step";
+  s[0].coordinate = "theta1";
+  s[0].sigma = 0.01;
+  s[1] = s[0];
+  s[1].name = "at_40_hz";
+  s[1].rate = 40;
+  mbs::IntegratorOptions io = mbs::options_from(m->solver);
+  io.formulation = mbs::Formulation::matrix_r;
+  const observer::TruthRun tr = observer::simulate_truth(m, s, io, 5e-3, 1.0, 1, 3);
+  int counts[2] = {0, 0};
+  double last40 = 0.0;
+  for (size_t i = 0; i < tr.t.size(); ++i)
+    for (const auto& r : tr.readings[i]) {
+      ++counts[r.sensor];
+      if (r.sensor == 1) {
+        if (counts[1] > 1) EXPECT_NEAR(tr.t[i] - last40, 0.025, 1e-9);  // 40 Hz on a 5 ms grid: every 5 steps
+        last40 = tr.t[i];
+      }
+    }
+  EXPECT_EQ(counts[0], 200);
+  EXPECT_EQ(counts[1], 40);
+}
+
+TEST(InputTable, InterpolatesHoldsAndRefusesTimeGoingBack) {
+  auto car = load("twin/models/bywire_car.yaml");
+  const int n = static_cast<int>(car->inputs.size());
+  std::vector<std::vector<double>> v(static_cast<size_t>(n), std::vector<double>{0.0, 0.0});
+  v[0] = {0.0, 0.1};  // steer ramps 0 -> 0.1 rad over 1 s
+  const models::InputTable t({1.0, 2.0}, v, "test");
+  mbs::Data d(*car);
+  t.evaluate(1.5, d);
+  EXPECT_NEAR(d.input_value[0], 0.05, 1e-15);
+  EXPECT_NEAR(d.input_rate[0], 0.1, 1e-15);
+  t.evaluate(3.0, d);
+  EXPECT_EQ(d.input_value[0], 0.1);
+  EXPECT_EQ(d.input_rate[0], 0.0);
+  EXPECT_THROW(models::InputTable({2.0, 1.0}, v, "test"), std::invalid_argument);
+}
+
+}  // namespace
