@@ -13,8 +13,12 @@ description: by-wire car, chassis IMU at 1 kHz (3 accelerometers, 3 gyroscopes),
 filter:
   kind: errorekf
   dt: 0.001                  # s
-  acceleration_psd: 10       # (unit/s^2)^2 s on every independent coordinate
-  gate_probability: 0.9999
+  # Plant noise, (unit/s^2)^2 s: mean NIS per measurement nearest 1 on this session
+  # (0.97; docs/observers.md). The attitude components wander far less than the cog.
+  acceleration_psd: {default: 1, ux.y: 1e-4, ux.z: 1e-4, uy.z: 1e-4}
+  # No gate: gating these IMU readings while the filter is still off (the first second,
+  # the model 10 % heavy) rejected the readings that would have pulled it back, and it
+  # diverged (psd 0.1 to 1: thousands gated, forward speed off by 7 to 15 m/s).
   transition: tangent        # F from the tires' and suspension's stiffness and damping
   # The state: the chassis's position and attitude (its cog point O, and ux.y ~ yaw,
   # ux.z ~ pitch, uy.z ~ roll), the spring lengths, the wheel spins. (The model's own

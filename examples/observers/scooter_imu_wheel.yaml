@@ -2,18 +2,25 @@
 # the seed study's accelerometers (handlebar, footrest, fork), a frame gyroscope and a
 # front wheel-speed sensor (docs/observers.md, "Vehicles"):
 #   build/bin/twinctl observer-session twin/models/scooter.yaml \
-#       --observer examples/observers/scooter_imu_wheel.yaml --duration 8 --out /tmp/scooter
+#       --observer examples/observers/scooter_imu_wheel.yaml --duration 6 --out /tmp/scooter
 #   build/bin/twinctl estimate --model twin/models/scooter.yaml --set bodies.frame_and_rider.mass=14+70 \
+#       --set forces.front_tyre.stiffness=111e3 --set 'forces.rear_tyres.stiffness=2*70e3' \
 #       --session /tmp/scooter/session.yaml --observer examples/observers/scooter_imu_wheel.yaml \
 #       --out /tmp/scooter/estimate.csv
-# The filter's model has a 70 kg rider; the truth's weighs 80 kg.
+# The filter's model has a 70 kg rider (the truth's weighs 80 kg) and tyres 20 % softer.
+# (6 s: the track ends at x = 12 m, where the front wheel is after 6.5 s.)
 format: twin-observer/1
-description: scooter, accelerometers on handlebar, footrest and fork, frame gyroscope at 1 kHz, front wheel speed at 100 Hz
+description: scooter, accelerometers on handlebar, footrest and fork, frame gyroscope every step (2 kHz), front wheel speed at 100 Hz
 filter:
   kind: errorekf
   dt: 0.0005                 # s
-  acceleration_psd: 10       # (unit/s^2)^2 s on every independent coordinate
-  gate_probability: 0.9999
+  transition: tangent        # F from the tyres' stiffness and damping
+  # (unit/s^2)^2 s: the frame's height, pitch and the front wheel's spin move fast over the
+  # steps; the distance along the track (R.x), which no sensor reads, must not wander
+  # (the road's steps are at fixed x).
+  acceleration_psd: {default: 100, R.x: 0.01}
+  # The state: the rear axle, the frame's pitch and the front wheel's spin.
+  independent: [R.x, R.y, pitch, theta_f]
 initial_sigma: {position: 0.001, velocity: 0.05}
 chassis: frame_and_rider
 sensors:

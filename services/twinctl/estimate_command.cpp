@@ -411,6 +411,7 @@ int run_estimate(const EstimateOptions& o) {
   if (!inputs.empty()) fo.inputs = apply_inputs;
   fo.dt = cfg.dt > 0.0 ? cfg.dt : model->solver.dt;
   fo.acceleration_psd = cfg.acceleration_psd;
+  fo.acceleration_psd_of = cfg.acceleration_psd_of;
   fo.gate = cfg.gate;
   fo.force_estimation = cfg.force_estimation || o.force_estimation;
   fo.force_psd = cfg.force_psd;
@@ -484,8 +485,8 @@ int run_estimate(const EstimateOptions& o) {
     filter_seconds += std::chrono::duration<double>(filter_end - filter_start).count();
     while (!open_stalled && t - od.t > 1e-9) {
       const double h = std::min(fo.dt, t - od.t);
-      apply_inputs(od.t + h, od);
-      const mbs::StepReport rep = open->step(od, h);
+      long open_steps = 0, open_retries = 0;
+      const mbs::StepReport rep = observer::step_with_retries(*open, od, h, apply_inputs, open_steps, open_retries);
       if (!rep.converged) {
         // The open-loop reference stops here; its errors are taken up to this time only.
         open_stalled = true;

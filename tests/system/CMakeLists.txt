@@ -28,6 +28,8 @@ twin_system_test(live_sources 5 ${sys}/live_sources.sh ${out}/live_sources)
 twin_system_test(simulate 4 ${sys}/simulate.sh ${out}/simulate)
 # twinctl observer-session and estimate: no DDS either.
 twin_system_test(estimate 4 ${sys}/estimate.sh ${out}/estimate)
+# The observers on the car and the scooter (about a minute; no DDS).
+twin_system_test(estimate_vehicles 4 ${sys}/estimate_vehicles.sh ${out}/estimate_vehicles)
 twin_system_test(monitor_live_offline 6 ${sys}/monitor_live_offline.sh ${out}/monitor_live_offline)
 # Mostly without DDS (twinctl); twin-monitor stops at its config before joining a domain.
 twin_system_test(monitor_bad_input 7 ${sys}/monitor_bad_input.sh ${out}/monitor_bad_input)

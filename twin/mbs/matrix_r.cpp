@@ -290,10 +290,21 @@ class MatrixR final : public FormulationBase {
     if (!sys_.factorize(&failed)) return false;
     const double threshold = 1e-13 * position_scale(d.q);
     bool moved = false;
+    double previous = std::numeric_limits<double>::infinity();
     for (int it = 0;; ++it) {
       const double viol = sys_.phi.size() ? sys_.phi.lpNorm<Eigen::Infinity>() : 0.0;
       if (viol < threshold) break;
       if (it == 40 || !std::isfinite(viol)) return false;  // (a NaN in q shows in Phi)
+      // The Jacobian kept from the start contracts by O(the move): a move of centimetres
+      // (an observer's sigma point on a car) contracts slowly. Where an iteration gains
+      // less than 10x, the Jacobian is taken again at the current q (full Gauss-Newton).
+      if (viol > 0.1 * previous) {
+        sys_.eval_constraints(ctx(d, d.q, d.qd, t), true);
+        factor_g();
+        ++factorizations_;
+        if (!sys_.factorize(&failed)) return false;
+      }
+      previous = viol;
       least_squares(sys_.phi, dq_);  // (the update is minus it: signs are exact)
       d.q -= dq_;
       for (size_t k = 0; k < z_idx_.size(); ++k) d.q[z_idx_[k]] = z_[static_cast<Eigen::Index>(k)];

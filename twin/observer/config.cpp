@@ -76,7 +76,22 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
       }
     }
     if (f["dt"]) c.dt = r.number(f["dt"], "dt");
-    if (f["acceleration_psd"]) c.acceleration_psd = r.number(f["acceleration_psd"], "acceleration_psd");
+    if (const auto a = f["acceleration_psd"]) {
+      // A number, or {default: q, <coordinate>: q, ...}.
+      if (a.IsMap()) {
+        for (const auto& kv : a) {
+          const std::string k = kv.first.as<std::string>();
+          const double q = r.number(kv.second, "acceleration_psd." + k);
+          if (!(q >= 0.0)) r.fail(kv.second, "field 'acceleration_psd." + k + "': must be >= 0");
+          if (k == "default")
+            c.acceleration_psd = q;
+          else
+            c.acceleration_psd_of[k] = q;
+        }
+      } else {
+        c.acceleration_psd = r.number(a, "acceleration_psd");
+      }
+    }
     if (f["gate"] && f["gate_probability"]) r.fail(f["gate"], "give 'gate' or 'gate_probability', not both");
     if (f["gate"]) c.gate = r.number(f["gate"], "gate");
     if (f["gate_probability"]) {

@@ -5,6 +5,7 @@
 // `twinctl observer-session` (which generates a session for it) and, later, the twin
 // service. Errors are std::invalid_argument whose message starts "FILE:LINE: " and names
 // the key.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,7 @@ struct ObserverConfig {
   FilterKind kind = FilterKind::error_ekf;
   double dt = 0.0;  // s; 0: the model's solver dt
   double acceleration_psd = 1.0;
+  std::map<std::string, double> acceleration_psd_of;  // by coordinate (FilterOptions)
   double gate = 0.0;
   bool force_estimation = false;
   double force_psd = 1e3;

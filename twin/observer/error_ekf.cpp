@@ -238,10 +238,9 @@ void Ekf::propagate(double h) {
   if (!rep.converged) throw std::runtime_error(name() + " prediction: " + rep.message);
   basis_fresh_ = true;
   // dP/dt = A P + P A^T + Qc, one RK4 step of h.
-  const double q = options_.acceleration_psd;
   auto rate = [&](const Eigen::MatrixXd& P) {
     Eigen::MatrixXd D = A_ * P + P * A_.transpose();
-    D.bottomRightCorner(n, n).diagonal().array() += q;
+    D.bottomRightCorner(n, n).diagonal() += psd_;
     return D;
   };
   const Eigen::MatrixXd k1 = rate(P_), k2 = rate(P_ + 0.5 * h * k1), k3 = rate(P_ + 0.5 * h * k2), k4 = rate(P_ + h * k3);

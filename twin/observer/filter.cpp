@@ -13,6 +13,11 @@ Filter::Filter(std::shared_ptr<const mbs::Model> model, const std::vector<Sensor
     throw std::invalid_argument(model_->where() + ": the filters run on the matrix-R formulation (their state is the independent coordinates)");
   if (!(o.dt > 0.0)) throw std::invalid_argument("filter: dt must be positive");
   if (!(o.acceleration_psd >= 0.0)) throw std::invalid_argument("filter: acceleration_psd must be >= 0");
+  for (const auto& [name, q] : o.acceleration_psd_of) {
+    if (model_->coordinate_index(name) < 0)
+      throw std::invalid_argument("filter: acceleration_psd of '" + name + "', which is no coordinate of " + model_->where());
+    if (!(q >= 0.0)) throw std::invalid_argument("filter: acceleration_psd of '" + name + "' must be >= 0");
+  }
   for (const auto& s : sensors) {
     sensors_.emplace_back(*model_, s);
     reads_accelerations_ = reads_accelerations_ || sensors_.back().reads_accelerations();
@@ -51,6 +56,15 @@ void Filter::finish_start(const Eigen::VectorXd& sigma0) {
     throw std::invalid_argument(os.str());
   }
   if (order_ == 3) d_.applied_force = Eigen::VectorXd::Zero(model_->nq);
+  psd_ = Eigen::VectorXd::Constant(nz_, options_.acceleration_psd);
+  for (const auto& [coord, q] : options_.acceleration_psd_of) {
+    const int c = model_->coordinate_index(coord);
+    const auto& z = integ_->independent();
+    const auto it = std::find(z.begin(), z.end(), c);
+    if (it == z.end())
+      throw std::invalid_argument(name() + ": acceleration_psd of '" + coord + "', which is not an independent coordinate (filter.independent)");
+    psd_[it - z.begin()] = q;
+  }
   P_ = sigma0.array().square().matrix().asDiagonal();
   saved_ = d_;
   counts_ = FilterCounts{};
@@ -76,9 +90,9 @@ mbs::StepReport Filter::step(mbs::Data& d, double h) {
 }
 
 void Filter::add_plant_noise(double h, Eigen::MatrixXd& P) const {
-  const double q = options_.acceleration_psd;
   const double h2 = h * h, h3 = h2 * h;
   for (int k = 0; k < nz_; ++k) {
+    const double q = psd_[k];
     P(k, k) += q * h3 / 3.0;
     P(k, nz_ + k) += q * h2 / 2.0;
     P(nz_ + k, k) += q * h2 / 2.0;

@@ -7,6 +7,7 @@
 // the Joseph-form update and checks the covariance it leaves.
 #include <Eigen/Core>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ struct FilterOptions {
   // (unit/s^2)^2 s (unit: rad or m). Over a prediction of h seconds it adds
   //   Q = q [h^3/3, h^2/2; h^2/2, h] (x) I.
   double acceleration_psd = 1.0;
+  // The same for named independent coordinates (the rest take acceleration_psd): a car's
+  // attitude wanders less than its position, in other units.
+  std::map<std::string, double> acceleration_psd_of;
   // Each measurement whose own NIS exceeds this is gated out (0: no gate);
   // chi_square_quantile(0.9999, 1) = 15.1 gates one in 10^4 good samples.
   double gate = 0.0;
@@ -125,6 +129,7 @@ class Filter {
   // initialize(): the estimate assembled and nz_ known, then P0 and the counts.
   void start(const mbs::Data& d0);
   void finish_start(const Eigen::VectorXd& sigma0);
+  Eigen::VectorXd psd_;  // the plant noise density of each independent coordinate
   bool reads_accelerations_ = false;  // some sensor is an accelerometer
   int order_ = 2;  // state blocks: z, zd (and zdd with force estimation)
 
@@ -146,10 +151,11 @@ class Filter {
 
 // One multibody step of d by h with the inputs set for its end time. A step whose Newton
 // iteration fails (a brake pad that sticks, a tire coming to rest: forces that switch
-// within the step) is retried as two halves, down to h / 2^max_halvings, as twinctl
+// within the step, a wheel over a step edge) is retried as two halves, down to
+// h / 2^max_halvings, as twinctl
 // simulate does. Counts the integrations and the retries.
 mbs::StepReport step_with_retries(mbs::Integrator& integ, mbs::Data& d, double h, const InputFunction& inputs, long& steps,
-                                  long& retries, int max_halvings = 3);
+                                  long& retries, int max_halvings = 6);
 
 enum class FilterKind { error_ekf, ekf, cd_ekf, ukf, ssukf };
 FilterKind parse_filter_kind(const std::string& s);  // "errorekf" | "ekf" | "cdekf" | "ukf" | "ssukf"
