@@ -42,12 +42,6 @@ struct SessionOptions {
   unsigned long long seed = 1;
 };
 
-mbs::IntegratorOptions matrix_r_of(const mbs::Model& m) {
-  mbs::IntegratorOptions o = mbs::options_from(m.solver);
-  o.formulation = mbs::Formulation::matrix_r;
-  return o;
-}
-
 std::string quantity_of(observer::SensorKind k) {
   switch (k) {
     case observer::SensorKind::encoder: return "angle";
@@ -76,12 +70,7 @@ std::string quantity_of_coordinate(const mbs::Model& m, int c, bool rate) {
 // which the user's --set may still override.
 std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
                                                      const observer::ObserverConfig& cfg) {
-  std::vector<std::string> all;
-  if (!cfg.independent.empty()) {
-    std::string list;
-    for (const auto& c : cfg.independent) list += (list.empty() ? "" : ", ") + c;
-    all.push_back("solver.independent=[" + list + "]");
-  }
+  std::vector<std::string> all = observer::model_overrides(cfg);
   all.insert(all.end(), overrides.begin(), overrides.end());
   return std::make_shared<const mbs::Model>(models::load_model(path, all));
 }
@@ -131,7 +120,7 @@ int run_observer_session(const SessionOptions& o) {
   if (!inputs.empty()) input_fn = [&inputs](double t, mbs::Data& d) { inputs.evaluate(t, d); };
   std::unique_ptr<observer::ChassisStates> chassis;
   if (!cfg.chassis.empty()) chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
-  const observer::TruthRun tr = observer::simulate_truth(model, specs, matrix_r_of(*model), dt, o.duration, o.every, o.seed, pn, input_fn);
+  const observer::TruthRun tr = observer::simulate_truth(model, specs, observer::filter_options(cfg, *model).integrator, dt, o.duration, o.every, o.seed, pn, input_fn);
   fs::create_directories(o.out);
   const std::vector<std::string> in_channels = input_channels(*model, cfg);
   if (!inputs.empty()) {
@@ -406,16 +395,9 @@ int run_estimate(const EstimateOptions& o) {
   }
   const auto apply_inputs = [&inputs](double t, mbs::Data& d) { inputs.evaluate(t, d); };
 
-  observer::FilterOptions fo;
-  fo.integrator = matrix_r_of(*model);
+  observer::FilterOptions fo = observer::filter_options(cfg, *model);
   if (!inputs.empty()) fo.inputs = apply_inputs;
-  fo.dt = cfg.dt > 0.0 ? cfg.dt : model->solver.dt;
-  fo.acceleration_psd = cfg.acceleration_psd;
-  fo.acceleration_psd_of = cfg.acceleration_psd_of;
-  fo.gate = cfg.gate;
-  fo.force_estimation = cfg.force_estimation || o.force_estimation;
-  fo.force_psd = cfg.force_psd;
-  fo.transition = cfg.transition;
+  fo.force_estimation = fo.force_estimation || o.force_estimation;
   const observer::FilterKind kind = o.filter.empty() ? cfg.kind : observer::parse_filter_kind(o.filter);
   auto filter = observer::make_filter(kind, model, specs, fo);
   filter->initialize(mbs::Data(*model), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration);

@@ -193,6 +193,33 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   return c;
 }
 
+FilterOptions filter_options(const ObserverConfig& c, const mbs::Model& m) {
+  FilterOptions fo;
+  fo.integrator = mbs::options_from(m.solver);
+  fo.integrator.formulation = mbs::Formulation::matrix_r;
+  fo.dt = c.dt > 0.0 ? c.dt : m.solver.dt;
+  fo.acceleration_psd = c.acceleration_psd;
+  fo.acceleration_psd_of = c.acceleration_psd_of;
+  fo.gate = c.gate;
+  fo.force_estimation = c.force_estimation;
+  fo.force_psd = c.force_psd;
+  fo.transition = c.transition;
+  return fo;
+}
+
+std::vector<std::string> model_overrides(const ObserverConfig& c) {
+  if (c.independent.empty()) return {};
+  std::string list;
+  for (const auto& name : c.independent) list += (list.empty() ? "" : ", ") + name;
+  return {"solver.independent=[" + list + "]"};
+}
+
+std::vector<SensorSpec> sensor_specs(const ObserverConfig& c) {
+  std::vector<SensorSpec> out;
+  for (const auto& s : c.sensors) out.push_back(s.spec);
+  return out;
+}
+
 ObserverConfig load_observer_config(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::invalid_argument(path + ": cannot read the observer file");

@@ -57,6 +57,16 @@ struct ObserverConfig {
   std::string chassis;
 };
 
+// The filter options of the file for a model: matrix-R with the model's solver settings,
+// the file's step (else the model's solver dt), noises, gate, force estimation and
+// transition. (Inputs are the caller's: they come from the session.)
+FilterOptions filter_options(const ObserverConfig& c, const mbs::Model& m);
+// The changes the file makes to the filter's model file, as `twinctl --set` would write
+// them (solver.independent from filter.independent); empty when none.
+std::vector<std::string> model_overrides(const ObserverConfig& c);
+// The sensor specs of the file, in its order.
+std::vector<SensorSpec> sensor_specs(const ObserverConfig& c);
+
 ObserverConfig load_observer_config(const std::string& path);
 ObserverConfig parse_observer_config(const std::string& yaml_text, const std::string& source_name);
 

@@ -156,9 +156,15 @@ void Filter::predict_to(double t) {
 }
 
 const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
-  last_ = UpdateOutcome{};
-  std::vector<int> which;
-  std::vector<double> values;
+  last_.used = last_.gated = 0;
+  last_.nis = 0.0;
+  last_.innovation.clear();
+  last_.innovation_var.clear();
+  last_.accepted.clear();
+  std::vector<int>& which = which_;
+  std::vector<double>& values = values_;
+  which.clear();
+  values.clear();
   for (const auto& me : ms) {
     if (me.sensor < 0 || me.sensor >= static_cast<int>(sensors_.size()))
       throw std::invalid_argument(name() + ": measurement of sensor " + std::to_string(me.sensor) + ", which does not exist");
@@ -171,19 +177,23 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
   }
   if (which.empty()) return last_;
   const Eigen::Index m = static_cast<Eigen::Index>(which.size());
-  Eigen::MatrixXd H;
-  Eigen::VectorXd yhat;
+  Eigen::MatrixXd& H = H_;
+  Eigen::VectorXd& yhat = yhat_;
   linearize(which, H, yhat);
-  Eigen::VectorXd nu(m), r(m);
+  Eigen::VectorXd& nu = nu_;
+  Eigen::VectorXd& r = r_;
+  nu.resize(m);
+  r.resize(m);
   for (Eigen::Index a = 0; a < m; ++a) {
     const Sensor& s = sensors_[static_cast<size_t>(which[static_cast<size_t>(a)])];
     nu[a] = values[static_cast<size_t>(a)] - yhat[a];
     r[a] = s.sigma() * s.sigma();
   }
-  Eigen::MatrixXd P = P_;
-  Eigen::VectorXd dx;
+  Eigen::MatrixXd& P = P_next_;
+  P = P_;
+  Eigen::VectorXd& dx = dx_;
   std::string why;
-  if (!joseph_update(P, H, r, nu, options_.gate, dx, last_, &why)) {
+  if (!joseph_update(P, H, r, nu, options_.gate, dx, last_, &why, joseph_)) {
     ++counts_.failed;
     problem_ = "t = " + std::to_string(d_.t) + " s: " + why;
     return last_;
@@ -197,10 +207,10 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
     problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";
     return last_;
   }
-  P_ = P;
+  P_.swap(P);
   ++counts_.updates;
   counts_.measurements += last_.used;
-  if (!covariance_ok(P_, &why)) {
+  if (!covariance_ok(P_, &why, joseph_.llt)) {
     ++counts_.covariance_bad;
     problem_ = "t = " + std::to_string(d_.t) + " s: " + why;
   }

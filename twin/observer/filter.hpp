@@ -145,6 +145,12 @@ class Filter {
 
  private:
   UpdateOutcome last_;
+  // correct()'s work, kept between calls (no allocations once the sizes are seen).
+  std::vector<int> which_;
+  std::vector<double> values_;
+  Eigen::MatrixXd H_, P_next_;
+  Eigen::VectorXd yhat_, nu_, r_, dx_;
+  JosephWorkspace joseph_;
   mbs::Data saved_;
   Eigen::MatrixXd shift_R_, shift_MR_;  // shift()'s dq/dz and M dq/dz
 };

@@ -15,54 +15,87 @@ double chi_square_quantile(double probability, int dof) {
 bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
                    const Eigen::VectorXd& nu, double gate, Eigen::VectorXd& dx, UpdateOutcome& out,
                    std::string* why) {
+  JosephWorkspace ws;
+  return joseph_update(P, H, r, nu, gate, dx, out, why, ws);
+}
+
+bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
+                   const Eigen::VectorXd& nu, double gate, Eigen::VectorXd& dx, UpdateOutcome& out,
+                   std::string* why, JosephWorkspace& ws) {
   const Eigen::Index n = P.rows(), m = H.rows();
-  out = UpdateOutcome{};
-  dx = Eigen::VectorXd::Zero(n);
+  out.used = out.gated = 0;
+  out.nis = 0.0;
+  out.innovation.clear();
+  out.innovation_var.clear();
+  out.accepted.clear();
+  dx.setZero(n);
   if (m == 0) return true;
-  const Eigen::MatrixXd PHt = P * H.transpose();
-  std::vector<Eigen::Index> keep;
+  ws.PHt.noalias() = P * H.transpose();
+  ws.keep.clear();
   for (Eigen::Index i = 0; i < m; ++i) {
-    const double s = H.row(i).dot(PHt.col(i)) + r[i];
+    const double s = H.row(i).dot(ws.PHt.col(i)) + r[i];
     const double nis = nu[i] * nu[i] / s;
     const bool ok = gate <= 0.0 || nis <= gate;
     out.innovation.push_back(nu[i]);
     out.innovation_var.push_back(s);
     out.accepted.push_back(ok);
     if (ok)
-      keep.push_back(i);
+      ws.keep.push_back(i);
     else
       ++out.gated;
   }
-  const Eigen::Index k = static_cast<Eigen::Index>(keep.size());
+  const Eigen::Index k = static_cast<Eigen::Index>(ws.keep.size());
   if (k == 0) return true;
-  Eigen::MatrixXd Hk(k, n), PHtk(n, k);
-  Eigen::VectorXd nuk(k), rk(k);
-  for (Eigen::Index a = 0; a < k; ++a) {
-    Hk.row(a) = H.row(keep[static_cast<size_t>(a)]);
-    PHtk.col(a) = PHt.col(keep[static_cast<size_t>(a)]);
-    nuk[a] = nu[keep[static_cast<size_t>(a)]];
-    rk[a] = r[keep[static_cast<size_t>(a)]];
+  // The kept rows (all of them, mostly: then no copies).
+  const bool all = k == m;
+  if (!all) {
+    ws.Hk.resize(k, n);
+    ws.PHtk.resize(n, k);
+    ws.nuk.resize(k);
+    ws.rk.resize(k);
+    for (Eigen::Index a = 0; a < k; ++a) {
+      const Eigen::Index i = ws.keep[static_cast<size_t>(a)];
+      ws.Hk.row(a) = H.row(i);
+      ws.PHtk.col(a) = ws.PHt.col(i);
+      ws.nuk[a] = nu[i];
+      ws.rk[a] = r[i];
+    }
   }
-  Eigen::MatrixXd S = Hk * PHtk;
-  S.diagonal() += rk;
-  const Eigen::LLT<Eigen::MatrixXd> llt(S);
-  if (llt.info() != Eigen::Success) {
+  const Eigen::MatrixXd& Hk = all ? H : ws.Hk;
+  const Eigen::MatrixXd& PHtk = all ? ws.PHt : ws.PHtk;
+  const Eigen::VectorXd& nuk = all ? nu : ws.nuk;
+  const Eigen::VectorXd& rk = all ? r : ws.rk;
+  ws.S.noalias() = Hk * PHtk;
+  ws.S.diagonal() += rk;
+  ws.llt.compute(ws.S);
+  if (ws.llt.info() != Eigen::Success) {
     if (why) *why = "the innovation covariance H P H^T + R is not positive definite";
     return false;
   }
-  const Eigen::MatrixXd K = llt.solve(PHtk.transpose()).transpose();  // P H^T S^-1
-  dx = K * nuk;
-  out.nis = nuk.dot(llt.solve(nuk));
+  ws.Kt = PHtk.transpose();
+  ws.llt.solveInPlace(ws.Kt);  // S^-1 H P
+  ws.K = ws.Kt.transpose();   // P H^T S^-1
+  dx.noalias() = ws.K * nuk;
+  ws.w = nuk;
+  ws.llt.solveInPlace(ws.w);
+  out.nis = nuk.dot(ws.w);
   out.used = static_cast<int>(k);
-  Eigen::MatrixXd IKH = -K * Hk;
-  IKH.diagonal().array() += 1.0;
-  Eigen::MatrixXd Pn = IKH * P * IKH.transpose();
-  Pn.noalias() += K * rk.asDiagonal() * K.transpose();
-  P = 0.5 * (Pn + Pn.transpose());
+  ws.IKH.noalias() = -ws.K * Hk;
+  ws.IKH.diagonal().array() += 1.0;
+  ws.T.noalias() = ws.IKH * P;
+  ws.Pn.noalias() = ws.T * ws.IKH.transpose();
+  ws.KR.noalias() = ws.K * rk.asDiagonal();
+  ws.Pn.noalias() += ws.KR * ws.K.transpose();
+  P.noalias() = 0.5 * (ws.Pn + ws.Pn.transpose());
   return true;
 }
 
 bool covariance_ok(const Eigen::MatrixXd& P, std::string* why) {
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  return covariance_ok(P, why, llt);
+}
+
+bool covariance_ok(const Eigen::MatrixXd& P, std::string* why, Eigen::LLT<Eigen::MatrixXd>& llt) {
   const double scale = P.cwiseAbs().maxCoeff();
   const double asym = (P - P.transpose()).cwiseAbs().maxCoeff();
   if (!std::isfinite(scale) || !(asym <= 1e-12 * scale)) {
@@ -73,7 +106,7 @@ bool covariance_ok(const Eigen::MatrixXd& P, std::string* why) {
     }
     return false;
   }
-  const Eigen::LLT<Eigen::MatrixXd> llt(P);
+  llt.compute(P);
   if (llt.info() != Eigen::Success) {
     if (why) {
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P, Eigen::EigenvaluesOnly);

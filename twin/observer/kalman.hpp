@@ -2,6 +2,7 @@
 // The measurement update every filter of twin/observer shares: innovation gating by
 // Mahalanobis distance, the Kalman gain from the innovation covariance, the Joseph form
 // of the covariance update, and the checks that the covariance stays a covariance.
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -31,9 +32,22 @@ struct UpdateOutcome {
 bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
                    const Eigen::VectorXd& nu, double gate, Eigen::VectorXd& dx, UpdateOutcome& out,
                    std::string* why);
+// The matrices of one update, kept between calls: a filter updating every few
+// microseconds would otherwise spend a third of its update in malloc and free.
+struct JosephWorkspace {
+  Eigen::MatrixXd PHt, Hk, PHtk, S, Kt, K, IKH, T, Pn, KR;
+  Eigen::VectorXd nuk, rk, w;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  std::vector<Eigen::Index> keep;
+};
+bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
+                   const Eigen::VectorXd& nu, double gate, Eigen::VectorXd& dx, UpdateOutcome& out,
+                   std::string* why, JosephWorkspace& ws);
 
 // Checks that P is symmetric (to 1e-12 of its largest entry) and positive definite (its
 // Cholesky factorization succeeds); on failure `why` says which and by how much.
 bool covariance_ok(const Eigen::MatrixXd& P, std::string* why);
+// The same with the factorization's storage kept between calls.
+bool covariance_ok(const Eigen::MatrixXd& P, std::string* why, Eigen::LLT<Eigen::MatrixXd>& llt);
 
 }  // namespace twin::observer
