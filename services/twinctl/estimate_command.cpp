@@ -611,11 +611,17 @@ void add_estimate_commands(CLI::App& app, int& exit_code) {
   <z>, <z>.std               each independent coordinate and its standard deviation
   v:<z>, v:<z>.std           its velocity
   a:<z>, a:<z>.std, force:<z>   with --fe: its acceleration, and the estimated generalized force on it
+  chassis:<state>            with `chassis:` in the observer file: forward, lateral, vertical velocity
+                             (m/s), roll, pitch, yaw rate (rad/s), sideslip (rad); planar: forward and
+                             vertical velocity, pitch rate
   innovation:<sensor>, innovation_std:<sensor>   reading minus prediction, and sqrt(S_ii) (empty: no reading)
   nis, used                  NIS of the update and the measurements it applied
 Summary (stderr, and --summary-json): counts (updates, measurements, gated, not_finite, failed,
-covariance_bad), us_per_update, multibody_steps_per_update, mean NIS per measurement, and the
-RMSE of the estimate and of the open-loop model against the truth channels of the observer file.
+covariance_bad), us_per_update (the filter alone) and filter_real_time_factor,
+multibody_steps_per_update, mean NIS per measurement, and the RMSE of the estimate and of the
+open-loop model against the truth channels of the observer file (chassis_rmse and
+chassis_open_loop_rmse against truth.chassis.*). The model's inputs follow the session's
+by-wire channels (the observer file's `inputs:`, else bywire.<input>).
 Exit status: 0 done, 1 the filter failed or its covariance stopped being one, 2 bad input.)");
   est->callback([eo, &exit_code] {
     try {

@@ -73,12 +73,11 @@ void Filter::finish_start(const Eigen::VectorXd& sigma0) {
 
 mbs::StepReport step_with_retries(mbs::Integrator& integ, mbs::Data& d, double h, const InputFunction& inputs, long& steps,
                                   long& retries, int max_halvings) {
-  const mbs::Data start = max_halvings > 0 ? d : mbs::Data();
+  // (A step that fails leaves d as it found it: the integrators restore their start.)
   if (inputs) inputs(d.t + h, d);
   ++steps;
   mbs::StepReport rep = integ.step(d, h);
   if (rep.converged || max_halvings <= 0) return rep;
-  d = start;
   ++retries;
   rep = step_with_retries(integ, d, 0.5 * h, inputs, steps, retries, max_halvings - 1);
   if (!rep.converged) return rep;
