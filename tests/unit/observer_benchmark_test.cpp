@@ -249,10 +249,14 @@ INSTANTIATE_TEST_SUITE_P(Filters, ObserverBenchmark,
 // force of 1 m/s^2, R^T (Q_g(9.81) - Q_g(8.81)) on the independent coordinates, which
 // turns with the cranks. Encoders alone see accelerations too weakly (a 5 ms step moves
 // the angle by 1e-4 rad for 10 rad/s^2, against a sigma of 0.017): with the crank
-// gyroscopes too, the estimate must find more than half of it (RMS of the difference
-// below 0.6 of the force's), the angles as good as without. Noise densities from a sweep
-// over 1e-4 ... 1 and 1 ... 1e6 (docs/observers.md): 0.01 and 1e4.
-TEST(ObserverForceEstimation, FiveBarEncodersFindTheMissingGravityForce) {
+// gyroscopes too, the estimate must find two thirds of it (RMS of the difference below
+// 0.35 of the force's; 0.23 found), the angles as good as without. Noise densities from a
+// sweep over 1e-4 ... 1 and 1 ... 1e6 (docs/observers.md): 0.01 and 1e4. The errorEKF and
+// the sigma-point filters alike (each sigma point's acceleration deviation held by a force
+// of its own through the step, Filter::shift).
+class ObserverForceEstimationFilters : public ::testing::TestWithParam<observer::FilterKind> {};
+
+TEST_P(ObserverForceEstimationFilters, FiveBarEncodersFindTheMissingGravityForce) {
   auto truth = std::make_shared<const mbs::Model>(models::load_model(model_path("five_bar.yaml")));
   const std::vector<SensorSpec> sensors = {encoder("crank_a", "theta1"), encoder("crank_b", "theta2"),
                                            gyroscope("crank_a", "crank_a"), gyroscope("crank_b", "crank_b")};
@@ -264,7 +268,8 @@ TEST(ObserverForceEstimation, FiveBarEncodersFindTheMissingGravityForce) {
   fo.acceleration_psd = std::getenv("TWIN_PSD") ? std::atof(std::getenv("TWIN_PSD")) : 0.01;
   fo.force_estimation = true;
   fo.force_psd = std::getenv("TWIN_FPSD") ? std::atof(std::getenv("TWIN_FPSD")) : 1e4;
-  observer::ErrorEkf ekf(wrong, sensors, fo);
+  auto filter = observer::make_filter(GetParam(), wrong, sensors, fo);
+  observer::Filter& ekf = *filter;
   Eigen::VectorXd sigma0(6);
   sigma0 << kPi / 16, kPi / 16, 0.1, 0.1, 10.0, 10.0;
   ekf.initialize(mbs::Data(*wrong), sigma0);
@@ -291,11 +296,19 @@ TEST(ObserverForceEstimation, FiveBarEncodersFindTheMissingGravityForce) {
     ++n;
   }
   const double relative = std::sqrt(err2 / ref2), angle = std::sqrt(angle2 / static_cast<double>(tr.t.size() - 1));
-  std::printf("force estimation: missing generalized force found to %.3f (RMS relative, after 2 s); crank angle RMSE %.5f rad\n",
-              relative, angle);
-  EXPECT_LT(relative, 0.6);
+  std::printf("force estimation, %s: missing generalized force found to %.4f (RMS relative, after 2 s); crank angle RMSE %.6f rad\n",
+              ekf.name().c_str(), relative, angle);
+  EXPECT_LT(relative, 0.35);
   EXPECT_LT(angle, 1.0 * kDeg);
   EXPECT_EQ(ekf.counts().failed, 0) << ekf.last_problem();
 }
+
+INSTANTIATE_TEST_SUITE_P(Filters, ObserverForceEstimationFilters,
+                         ::testing::Values(observer::FilterKind::error_ekf, observer::FilterKind::ukf, observer::FilterKind::ssukf),
+                         [](const ::testing::TestParamInfo<observer::FilterKind>& i) {
+                           return std::string(i.param == observer::FilterKind::error_ekf ? "errorEKF"
+                                              : i.param == observer::FilterKind::ukf     ? "UKF"
+                                                                                          : "SSUKF");
+                         });
 
 }  // namespace
