@@ -75,6 +75,11 @@ t_start=$(date +%s)
 start_bg mon "$TWIN_BIN/twin-monitor" --config "$out/monitor.yaml" --exit-on-end --idle-timeout 60 \
   --summary-json "$out/summary.json"
 start_bg rec "$TWIN_BIN/twin-record" --out "$out/metrics.mcap"
+# twin-ingest waits for the monitor's and the recorder's readers of twin/sensors, not for
+# the recorder to match the monitor's metrics writers; on a loaded host that discovery
+# took longer than the 2 s replay, and the recording held no metrics (CI, 2026-12-17).
+# Two seconds for it (discovery on loopback takes tens of milliseconds when idle).
+sleep 2
 timeout 120 "$TWIN_BIN/twin-ingest" "$out/session.yaml" --speed max --wait-subscribers 2 --wait-timeout 30 \
   --summary-json "$out/ingest.json" > "$out/ingest.log" 2>&1 || { cat "$out/ingest.log"; fail "twin-ingest exited $?"; }
 wait_bounded "$mon" 60 twin-monitor || fail "twin-monitor exited $?"
