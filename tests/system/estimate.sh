@@ -13,9 +13,6 @@ root="$(cd "$(dirname "$0")/../.." && pwd)"
 models="$root/examples/models"
 observers="$root/examples/observers"
 
-# json FILE EXPR: a value of the summary (python3 is in every Debian)
-json() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print($2)" "$1"; }
-below() { awk -v a="$2" -v b="$3" 'BEGIN { exit !(a < b) }' || fail "$1: $2 is not below $3"; }
 
 run_expect 0 "$out/session.log" "$twinctl" observer-session "$models/five_bar.yaml" \
   --observer "$observers/five_bar_encoders.yaml" --duration 10 --seed 7 --out "$out/five_bar"
@@ -28,12 +25,12 @@ for f in errorekf ssukf; do
     --observer "$observers/five_bar_encoders.yaml" --filter $f --out "$out/$f.csv" --summary-json "$out/$f.json" -q
   expect_eq "$f rows (header + 2000)" "$(wc -l < "$out/$f.csv")" 2001
   for c in theta1 theta2; do
-    rmse=$(json "$out/$f.json" "j['rmse']['$c']['position']")
-    open=$(json "$out/$f.json" "j['open_loop_rmse']['$c']['position']")
+    rmse=$(summary "$out/$f.json" "j['rmse']['$c']['position']")
+    open=$(summary "$out/$f.json" "j['open_loop_rmse']['$c']['position']")
     below "$f $c angle RMSE under the encoder's sigma (1 deg)" "$rmse" 0.017453
-    below "$f $c angle RMSE under 10 % of the open loop's" "$rmse" "$(awk -v o="$open" 'BEGIN { print 0.1 * o }')"
+    below "$f $c angle RMSE under 10 % of the open loop's" "$rmse" "$(times "$open" 0.1)"
   done
-  expect_eq "$f covariance failures" "$(json "$out/$f.json" "j['covariance_bad']")" 0
+  expect_eq "$f covariance failures" "$(summary "$out/$f.json" "j['covariance_bad']")" 0
 done
 
 # Bad input.
@@ -56,7 +53,7 @@ awk -F, 'NR == 101 || NR == 102 { $2 = "nan" } NR == 201 { print "0.5," $2 "," $
 run_expect 0 "$out/damaged.log" "$twinctl" estimate "${wrong[@]}" --session "$out/damaged/session.yaml" \
   --observer "$observers/five_bar_encoders.yaml" --out "$out/damaged.csv" --summary-json "$out/damaged.json"
 grep -q "time goes backwards" "$out/damaged.log" || fail "the backwards row was not reported"
-nan=$(json "$out/damaged.json" "j['not_finite'] + j['rejected_samples']")
+nan=$(summary "$out/damaged.json" "j['not_finite'] + j['rejected_samples']")
 below "NaN readings counted" 0 "$nan"
-below "damaged session: angle RMSE under 1 deg" "$(json "$out/damaged.json" "j['rmse']['theta1']['position']")" 0.017453
+below "damaged session: angle RMSE under 1 deg" "$(summary "$out/damaged.json" "j['rmse']['theta1']['position']")" 0.017453
 echo "estimate.sh: ok"

@@ -13,9 +13,6 @@ rm -rf "$out" && mkdir -p "$out"
 twinctl="$TWIN_BIN/twinctl"
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 observers="$root/examples/observers"
-json() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print($2)" "$1"; }
-below() { awk -v a="$2" -v b="$3" 'BEGIN { exit !(a < b) }' || fail "$1: $2 is not below $3"; }
-times() { awk -v a="$1" -v f="$2" 'BEGIN { print a * f }'; }
 
 # The car: 8 s of the J-turn (launch at 0.7 s, steering from 6 s).
 car=(--model "$root/twin/models/bywire_car.yaml" --set bodies.chassis.mass=913)
@@ -28,12 +25,12 @@ expect_eq "by-wire rows (the inputs file's 8)" "$(wc -l < "$out/car/bywire.csv")
 RUN_TIMEOUT=300 run_expect 0 "$out/car_errorekf.log" "$twinctl" estimate "${car[@]}" --session "$out/car/session.yaml" \
   --observer "$observers/bywire_car_imu_wheels.yaml" --out "$out/car_errorekf.csv" --summary-json "$out/car_errorekf.json" -q
 for q in forward_velocity yaw_rate; do
-  rmse=$(json "$out/car_errorekf.json" "j['chassis_rmse']['$q']")
-  open=$(json "$out/car_errorekf.json" "j['chassis_open_loop_rmse']['$q']")
+  rmse=$(summary "$out/car_errorekf.json" "j['chassis_rmse']['$q']")
+  open=$(summary "$out/car_errorekf.json" "j['chassis_open_loop_rmse']['$q']")
   below "car errorEKF $q RMSE under half the open loop's" "$rmse" "$(times "$open" 0.5)"
 done
-expect_eq "car errorEKF failed corrections" "$(json "$out/car_errorekf.json" "j['failed']")" 0
-expect_eq "car errorEKF bad covariances" "$(json "$out/car_errorekf.json" "j['covariance_bad']")" 0
+expect_eq "car errorEKF failed corrections" "$(summary "$out/car_errorekf.json" "j['failed']")" 0
+expect_eq "car errorEKF bad covariances" "$(summary "$out/car_errorekf.json" "j['covariance_bad']")" 0
 
 # The SSUKF on the car costs 30 multibody steps per update: 1 s of it.
 run_expect 0 "$out/car_short.log" "$twinctl" observer-session "$root/twin/models/bywire_car.yaml" \
@@ -41,8 +38,8 @@ run_expect 0 "$out/car_short.log" "$twinctl" observer-session "$root/twin/models
   --duration 1 --out "$out/car_short"
 RUN_TIMEOUT=300 run_expect 0 "$out/car_ssukf.log" "$twinctl" estimate "${car[@]}" --session "$out/car_short/session.yaml" \
   --observer "$observers/bywire_car_imu_wheels.yaml" --filter ssukf --out "$out/car_ssukf.csv" --summary-json "$out/car_ssukf.json" -q
-expect_eq "car SSUKF multibody steps per update" "$(json "$out/car_ssukf.json" "round(j['multibody_steps_per_update'])")" 30
-expect_eq "car SSUKF failed corrections" "$(json "$out/car_ssukf.json" "j['failed']")" 0
+expect_eq "car SSUKF multibody steps per update" "$(summary "$out/car_ssukf.json" "round(j['multibody_steps_per_update'])")" 30
+expect_eq "car SSUKF failed corrections" "$(summary "$out/car_ssukf.json" "j['failed']")" 0
 
 # The scooter over its track.
 scooter=(--model "$root/twin/models/scooter.yaml" --set bodies.frame_and_rider.mass=14+70
@@ -52,11 +49,11 @@ run_expect 0 "$out/scooter_session.log" "$twinctl" observer-session "$root/twin/
 for f in errorekf ssukf; do
   run_expect 0 "$out/scooter_$f.log" "$twinctl" estimate "${scooter[@]}" --session "$out/scooter/session.yaml" \
     --observer "$observers/scooter_imu_wheel.yaml" --filter $f --out "$out/scooter_$f.csv" --summary-json "$out/scooter_$f.json" -q
-  expect_eq "scooter $f failed corrections" "$(json "$out/scooter_$f.json" "j['failed']")" 0
-  expect_eq "scooter $f bad covariances" "$(json "$out/scooter_$f.json" "j['covariance_bad']")" 0
+  expect_eq "scooter $f failed corrections" "$(summary "$out/scooter_$f.json" "j['failed']")" 0
+  expect_eq "scooter $f bad covariances" "$(summary "$out/scooter_$f.json" "j['covariance_bad']")" 0
 done
-rmse=$(json "$out/scooter_errorekf.json" "j['chassis_rmse']['pitch_rate']")
-open=$(json "$out/scooter_errorekf.json" "j['chassis_open_loop_rmse']['pitch_rate']")
+rmse=$(summary "$out/scooter_errorekf.json" "j['chassis_rmse']['pitch_rate']")
+open=$(summary "$out/scooter_errorekf.json" "j['chassis_open_loop_rmse']['pitch_rate']")
 below "scooter errorEKF pitch-rate RMSE under half the open loop's" "$rmse" "$(times "$open" 0.5)"
 
 # Bad input: a model input without its channel.

@@ -48,6 +48,14 @@ wait_bounded() {
 # json FILE JQ_EXPR: prints the value.
 json() { jq -r "$2" "$1"; }
 
+# summary FILE EXPR: a value of a JSON summary by a Python expression on j (python3 is in
+# every Debian; jq's paths cannot take keys with dots, like chassis_rmse's).
+summary() { python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print($2)" "$1"; }
+# below WHAT A B: fails unless A < B (numbers)
+below() { awk -v a="$2" -v b="$3" 'BEGIN { exit !(a < b) }' || fail "$1: $2 is not below $3"; }
+# times A F: A * F
+times() { awk -v a="$1" -v f="$2" 'BEGIN { print a * f }'; }
+
 # expect_eq WHAT ACTUAL EXPECTED
 expect_eq() { [ "$2" = "$3" ] || fail "$1: got '$2', expected '$3'"; }
 # run_expect STATUS LOG CMD...: runs CMD (at most RUN_TIMEOUT s, default 120), output in
