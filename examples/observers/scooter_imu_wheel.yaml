@@ -21,6 +21,12 @@ filter:
   acceleration_psd: {default: 100, R.x: 0.01}
   # The state: the rear axle, the frame's pitch and the front wheel's spin.
   independent: [R.x, R.y, pitch, theta_f]
+# The pitch and the spin as angle coordinates, which the model file does without (its 16
+# coordinates keep the engine's fixed-size dense solver, docs/performance.md): a rim
+# point's coordinate, the model's choice, is singular after a quarter turn.
+model_changes:
+  - "coordinates.pitch={type: angle, from: x, to: [R, St]}"
+  - "coordinates.theta_f={type: angle, from: x, to: [F, Fr]}"
 initial_sigma: {position: 0.001, velocity: 0.05}
 chassis: frame_and_rider
 sensors:

@@ -69,10 +69,6 @@ joints:
 coordinates:
   s: {type: distance, points: [Sb, G], axis: [Sb, St]}     # fork travel: 0.05 m at top-out, grows in compression
   theta_r: {type: angle, from: x, to: [R, Rr], initial: 0}  # rear wheel spin angle
-  # Frame pitch and front wheel spin, as angles: good independent coordinates for an
-  # observer everywhere (a rim point's coordinate is singular after a quarter turn).
-  pitch: {type: angle, from: x, to: [R, St]}               # frame: rear axle to steering head top
-  theta_f: {type: angle, from: x, to: [F, Fr]}             # front wheel spin angle
 
 drivers:                           # keyed by the coordinate they drive
   s: {enabled: true, type: constant, value: 0.05}                 # the fork lock; false: the front suspension works

@@ -63,7 +63,8 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   }
   ObserverConfig c;
   c.source = source_name;
-  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth", "inputs", "chassis"}, "the observer file");
+  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth", "inputs", "chassis", "model_changes"},
+         "the observer file");
   if (!root["format"] || root["format"].as<std::string>() != kObserverFormat)
     r.fail(root["format"] ? root["format"] : root, std::string("field 'format': expected ") + kObserverFormat);
   if (const auto f = root["filter"]) {
@@ -190,6 +191,14 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
     }
   }
   if (root["chassis"]) c.chassis = r.text(root["chassis"], "chassis");
+  if (const auto mc = root["model_changes"]) {
+    if (!mc.IsSequence()) r.fail(mc, "'model_changes': expected a list of PATH=VALUE (as twinctl --set takes them)");
+    for (const auto& item : mc) {
+      const std::string change = r.text(item, "model_changes");
+      if (change.find('=') == std::string::npos) r.fail(item, "'model_changes': '" + change + "' is not PATH=VALUE");
+      c.model_changes.push_back(change);
+    }
+  }
   return c;
 }
 
@@ -208,10 +217,12 @@ FilterOptions filter_options(const ObserverConfig& c, const mbs::Model& m) {
 }
 
 std::vector<std::string> model_overrides(const ObserverConfig& c) {
-  if (c.independent.empty()) return {};
+  std::vector<std::string> out = c.model_changes;
+  if (c.independent.empty()) return out;
   std::string list;
   for (const auto& name : c.independent) list += (list.empty() ? "" : ", ") + name;
-  return {"solver.independent=[" + list + "]"};
+  out.push_back("solver.independent=[" + list + "]");
+  return out;
 }
 
 std::vector<SensorSpec> sensor_specs(const ObserverConfig& c) {

@@ -43,6 +43,10 @@ struct ObserverConfig {
   double gate = 0.0;
   bool force_estimation = false;
   double force_psd = 1e3;
+  // Changes to the filter's model file, as `twinctl --set PATH=VALUE` writes them (say, an
+  // angle coordinate for a wheel's spin that the model itself does without), applied
+  // before `independent`.
+  std::vector<std::string> model_changes;
   // The model's independent coordinates for the filter's state (solver.independent of the
   // model file; empty: the model's own choice).
   std::vector<std::string> independent;
@@ -62,7 +66,7 @@ struct ObserverConfig {
 // transition. (Inputs are the caller's: they come from the session.)
 FilterOptions filter_options(const ObserverConfig& c, const mbs::Model& m);
 // The changes the file makes to the filter's model file, as `twinctl --set` would write
-// them (solver.independent from filter.independent); empty when none.
+// them: model_changes, then solver.independent from filter.independent; empty when none.
 std::vector<std::string> model_overrides(const ObserverConfig& c);
 // The sensor specs of the file, in its order.
 std::vector<SensorSpec> sensor_specs(const ObserverConfig& c);
