@@ -557,6 +557,7 @@ int run_estimate(const EstimateOptions& o) {
   j["not_finite"] = cnt.not_finite;
   j["failed"] = cnt.failed;
   j["covariance_bad"] = cnt.covariance_bad;
+  j["retried_steps"] = cnt.retried;  // multibody steps that failed and were taken again in halves
   if (!filter->last_problem().empty()) j["last_problem"] = filter->last_problem();
   j["rows"] = rows;
   j["multibody_steps_per_update"] = rows ? static_cast<double>(cnt.steps) / static_cast<double>(rows) : 0.0;
@@ -617,7 +618,7 @@ void add_estimate_commands(CLI::App& app, int& exit_code) {
   innovation:<sensor>, innovation_std:<sensor>   reading minus prediction, and sqrt(S_ii) (empty: no reading)
   nis, used                  NIS of the update and the measurements it applied
 Summary (stderr, and --summary-json): counts (updates, measurements, gated, not_finite, failed,
-covariance_bad), us_per_update (the filter alone) and filter_real_time_factor,
+covariance_bad, retried_steps), us_per_update (the filter alone) and filter_real_time_factor,
 multibody_steps_per_update, mean NIS per measurement, and the RMSE of the estimate and of the
 open-loop model against the truth channels of the observer file (chassis_rmse and
 chassis_open_loop_rmse against truth.chassis.*). The model's inputs follow the session's

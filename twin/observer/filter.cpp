@@ -155,11 +155,7 @@ void Filter::predict_to(double t) {
 }
 
 const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
-  last_.used = last_.gated = 0;
-  last_.nis = 0.0;
-  last_.innovation.clear();
-  last_.innovation_var.clear();
-  last_.accepted.clear();
+  last_.clear();
   std::vector<int>& which = which_;
   std::vector<double>& values = values_;
   which.clear();

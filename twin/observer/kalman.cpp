@@ -23,11 +23,7 @@ bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::Ve
                    const Eigen::VectorXd& nu, double gate, Eigen::VectorXd& dx, UpdateOutcome& out,
                    std::string* why, JosephWorkspace& ws) {
   const Eigen::Index n = P.rows(), m = H.rows();
-  out.used = out.gated = 0;
-  out.nis = 0.0;
-  out.innovation.clear();
-  out.innovation_var.clear();
-  out.accepted.clear();
+  out.clear();
   dx.setZero(n);
   if (m == 0) return true;
   ws.PHt.noalias() = P * H.transpose();

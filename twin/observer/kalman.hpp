@@ -20,6 +20,13 @@ struct UpdateOutcome {
   std::vector<double> innovation;  // per measurement given (gated ones too), in order
   std::vector<double> innovation_var;  // the diagonal of S = H P H^T + R
   std::vector<bool> accepted;
+  void clear() {  // (keeps the vectors' storage)
+    used = gated = 0;
+    nis = 0.0;
+    innovation.clear();
+    innovation_var.clear();
+    accepted.clear();
+  }
 };
 
 // Corrects the error state dx (n, from zero) and P (n x n) with innovations nu (m),
