@@ -160,6 +160,33 @@ TEST(LinearSolvers, BlockPatternsOfNaturalCoordinatesAgreeWithEigen) {
   }
 }
 
+// Columns of the inverse all at once (matrix-R's R): every kind, as many columns as fill
+// whole lanes and not, unit entries in the first, the middle and the last supernodes.
+TEST(LinearSolvers, ColumnsOfTheInverseAtOnceAgreeWithEigen) {
+  for (int blocks : {4, 30}) {
+    const Problem p = make_block_problem(blocks, 5u + static_cast<unsigned>(blocks));
+    const Eigen::MatrixXd inv = p.A.llt().solve(Eigen::MatrixXd::Identity(p.n, p.n));
+    for (const Kind& kind : kAllKinds) {
+      SCOPED_TRACE("blocks " + std::to_string(blocks) + ", " + kind.label());
+      auto s = kind.make(p);
+      fill(*s, p, kind.dense());
+      int failed = -2;
+      ASSERT_TRUE(s->factorize(&failed));
+      for (const std::vector<int>& ks : {std::vector<int>{p.n - 1}, std::vector<int>{0, p.n / 2, p.n - 1, 5},
+                                         std::vector<int>{3, 1, p.n - 2, 7, p.n / 3, 2, p.n - 1}}) {
+        const int ldx = p.n + 2;  // (a leading dimension past n)
+        Eigen::MatrixXd X = Eigen::MatrixXd::Constant(ldx, static_cast<Eigen::Index>(ks.size()), 7.0);
+        s->solve_units(ks.data(), static_cast<int>(ks.size()), X.data(), ldx, p.n);
+        for (size_t c = 0; c < ks.size(); ++c) {
+          const Eigen::Index cc = static_cast<Eigen::Index>(c);
+          EXPECT_LT((X.col(cc).head(p.n) - inv.col(ks[c])).lpNorm<Eigen::Infinity>(), 1e-12 * inv.lpNorm<Eigen::Infinity>());
+          EXPECT_EQ(X(p.n, cc), 7.0);  // nothing written past n
+        }
+      }
+    }
+  }
+}
+
 TEST(LinearSolvers, IndefiniteMatrixIsReportedWithAColumn) {
   const int n = 40;
   const Problem p = make_problem(n, 3u, false);

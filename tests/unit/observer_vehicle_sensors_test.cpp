@@ -3,7 +3,9 @@
 // own rates in a synthetic run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "twin/models/input_table.hpp"
 #include "twin/models/model_file.hpp"
@@ -112,6 +114,86 @@ TEST(VehicleSensors, DistanceAlongTheSteeringHead) {
   EXPECT_NEAR(observer::Sensor(*sc.m, s).measure(sc.d), 0.1, 1e-9);
 }
 
+// The closed-form gradients of every kind of reading against central differences, at a
+// state with velocities and accelerations of no particular motion (the gradients are those
+// of the reading as a function, whatever the state), spatial and planar, with sites and
+// directions off the bodies' axes.
+void expect_gradients_match(const mbs::Model& m, const mbs::Data& d, const observer::SensorSpec& s) {
+  SCOPED_TRACE(s.name + " (" + observer::to_string(s.kind) + ") on " + m.name);
+  const observer::Sensor sensor(m, s);
+  Eigen::VectorXd hq(m.nq), hqd(m.nq), hqdd(m.nq), nq(m.nq), nqd(m.nq), nqdd(m.nq);
+  sensor.gradients(d, hq.data(), hqd.data(), hqdd.data());
+  sensor.numeric_gradients(d, nq.data(), nqd.data(), nqdd.data());
+  const double scale = std::max({1.0, nq.lpNorm<Eigen::Infinity>(), nqd.lpNorm<Eigen::Infinity>(), nqdd.lpNorm<Eigen::Infinity>()});
+  EXPECT_GT(hq.lpNorm<Eigen::Infinity>() + hqd.lpNorm<Eigen::Infinity>() + hqdd.lpNorm<Eigen::Infinity>(), 0.0);
+  EXPECT_LT((hq - nq).lpNorm<Eigen::Infinity>(), 1e-7 * scale);
+  EXPECT_LT((hqd - nqd).lpNorm<Eigen::Infinity>(), 1e-7 * scale);
+  EXPECT_LT((hqdd - nqdd).lpNorm<Eigen::Infinity>(), 1e-7 * scale);
+}
+
+TEST(VehicleSensors, ClosedFormGradientsAgreeWithCentralDifferences) {
+  using K = observer::SensorKind;
+  auto car = load("twin/models/bywire_car.yaml");
+  mbs::Data d(*car);
+  auto integ = mbs::make_integrator(car, mbs::options_from(car->solver));
+  integ->initialize(d);
+  srand(3);
+  d.qd.setRandom();
+  d.qdd = 5.0 * Eigen::VectorXd::Random(car->nq);
+  for (int axis = 0; axis < 3; ++axis) {
+    observer::SensorSpec g = spec(K::gyroscope, "chassis");
+    g.axis = axis;
+    expect_gradients_match(*car, d, g);
+    observer::SensorSpec a = spec(K::accelerometer, "chassis");
+    a.axis = axis;
+    a.at = mbs::Vec3(0.3, -0.2, 0.5);
+    expect_gradients_match(*car, d, a);
+    observer::SensorSpec p = spec(K::position, "knuckle_fl");
+    p.axis = axis;
+    p.at = mbs::Vec3(0.1, 0.2, 0.0);
+    expect_gradients_match(*car, d, p);
+  }
+  observer::SensorSpec g = spec(K::gyroscope, "chassis");
+  g.direction = mbs::Vec3(0.3, 0.2, 1.0);  // an axis off the chassis's
+  expect_gradients_match(*car, d, g);
+  observer::SensorSpec a = spec(K::accelerometer, "chassis");
+  a.direction = mbs::Vec3(1.0, -0.4, 0.2);
+  a.gravity = mbs::Vec3(0, 0, -9.81);
+  expect_gradients_match(*car, d, a);
+  observer::SensorSpec r = spec(K::distance, "knuckle_fl");
+  r.relative_to = "chassis";
+  r.at = mbs::Vec3(0.05, 0.0, 0.1);
+  r.to = mbs::Vec3(0.2, 0.1, 0.3);
+  expect_gradients_match(*car, d, r);
+  observer::SensorSpec w = spec(K::wheel_speed, "");
+  w.coordinate = "theta_fl";
+  expect_gradients_match(*car, d, w);
+
+  Scooter sc;
+  sc.d.qd += Eigen::VectorXd::Random(sc.m->nq);
+  sc.d.qdd = 5.0 * Eigen::VectorXd::Random(sc.m->nq);
+  expect_gradients_match(*sc.m, sc.d, spec(K::gyroscope, "fork"));
+  observer::SensorSpec sa = spec(K::accelerometer, "frame_and_rider");
+  sa.axis = 1;
+  sa.at = mbs::Vec3(0.4, 0.3, 0.0);
+  expect_gradients_match(*sc.m, sc.d, sa);
+  sa.direction = mbs::Vec3(1.0, 0.5, 0.0);
+  expect_gradients_match(*sc.m, sc.d, sa);
+  observer::SensorSpec sw = spec(K::wheel_speed, "front_wheel");
+  sw.relative_to = "fork";
+  expect_gradients_match(*sc.m, sc.d, sw);
+  expect_gradients_match(*sc.m, sc.d, spec(K::wheel_speed, "rear_wheels"));
+  observer::SensorSpec sd = spec(K::distance, "fork");
+  sd.relative_to = "frame_and_rider";
+  sd.at = mbs::Vec3(0.3, 0.1, 0.0);
+  sd.to = mbs::Vec3(0.2, 0.4, 0.0);
+  expect_gradients_match(*sc.m, sc.d, sd);
+  observer::SensorSpec sp = spec(K::position, "fork");
+  sp.axis = 0;
+  sp.at = mbs::Vec3(0.5, 0.2, 0.0);
+  expect_gradients_match(*sc.m, sc.d, sp);
+}
+
 TEST(ChassisStates, ReadsARigidMotionInChassisAxes) {
   auto car = load("twin/models/bywire_car.yaml");
   mbs::Data d(*car);
@@ -153,14 +235,17 @@ TEST(SyntheticSessions, SensorsReadAtTheirOwnRates) {
   const observer::TruthRun tr = observer::simulate_truth(m, s, io, 5e-3, 1.0, 1, 3);
   int counts[2] = {0, 0};
   double last40 = 0.0;
-  for (size_t i = 0; i < tr.t.size(); ++i)
+  for (size_t i = 0; i < tr.t.size(); ++i) {
     for (const auto& r : tr.readings[i]) {
       ++counts[r.sensor];
       if (r.sensor == 1) {
-        if (counts[1] > 1) EXPECT_NEAR(tr.t[i] - last40, 0.025, 1e-9);  // 40 Hz on a 5 ms grid: every 5 steps
+        if (counts[1] > 1) {
+          EXPECT_NEAR(tr.t[i] - last40, 0.025, 1e-9);  // 40 Hz on a 5 ms grid: every 5 steps
+        }
         last40 = tr.t[i];
       }
     }
+  }
   EXPECT_EQ(counts[0], 200);
   EXPECT_EQ(counts[1], 40);
 }

@@ -1,4 +1,5 @@
 #pragma once
+#include <cstddef>
 // Symmetric positive-definite solvers over the fixed pattern of a model's system matrix.
 //  - dense:   Cholesky on the full matrix, for small models: up to 16 coordinates, where
 //             its loops unroll at a size fixed at compile time (above, on the N = 10
@@ -32,6 +33,12 @@ class SymmetricSolver {
     std::fill_n(x, n, 0.0);
     x[k] = 1.0;
     solve(x, x);
+  }
+  // X(:, c) = A^-1 e_{ks[c]} for c < count: X column-major, leading dimension ldx >= n
+  // (matrix-R's R, all its columns at once). The supernodal solver carries the columns
+  // through L together, four lanes at a time; the others solve them one by one.
+  virtual void solve_units(const int* ks, int count, double* X, int ldx, int n) {
+    for (int c = 0; c < count; ++c) solve_unit(ks[c], X + static_cast<std::ptrdiff_t>(c) * ldx, n);
   }
   virtual double* values() = 0;                         // entries, in the pattern's order
   virtual std::string name() const = 0;

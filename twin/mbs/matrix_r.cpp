@@ -129,7 +129,7 @@ class MatrixR final : public FormulationBase {
     step_dt_ = 0.0;
     save_start(d);
     for (size_t k = 0; k < z_idx_.size(); ++k) z_[static_cast<Eigen::Index>(k)] = d.q[z_idx_[k]];
-    if (!positions(d, d.t, true)) {
+    if (!positions(d, d.t, kExactMove)) {
       d.q = start_q_;
       d.qd = start_qd_;
       d.qdd = start_qdd_;
@@ -159,7 +159,12 @@ class MatrixR final : public FormulationBase {
       zd_[j] = d.qd[i];
       zdd_[j] = d.qdd[i];
     }
-    if (!positions(d, d.t, true)) {
+    // Without R, G may stay the one at the start when the iterations moved q little: the
+    // rates it gives leave Phi_q qd + Phi_t at O(moved |qd|), which one least-squares
+    // correction takes to round-off (an observer's correction of the car at 1 kHz, started
+    // at q + R dz by Filter::move, moves q by 1e-8 to 1e-7: 1 factorization instead of 2).
+    double moved = 0.0;
+    if (!positions(d, d.t, R ? kExactMove : kStaleMove, &moved)) {
       d.q = start_q_;
       d.qd = start_qd_;
       d.qdd = start_qdd_;
@@ -167,6 +172,11 @@ class MatrixR final : public FormulationBase {
     }
     if (!R) {
       rates(d, d.t);  // two solves instead of nz + 2 (an observer's correction of the car: 14 + 2)
+      const double scale = position_scale(d.q);
+      if (moved > kExactMove * scale && moved <= kStaleMove * scale) {
+        correct_velocities(d, d.t);
+        for (size_t k = 0; k < z_idx_.size(); ++k) d.qd[z_idx_[k]] = zd_[static_cast<Eigen::Index>(k)];
+      }
       return true;
     }
     kinematics(d, d.t);
@@ -216,7 +226,7 @@ class MatrixR final : public FormulationBase {
       zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
       // The first iteration starts from the predictor and only needs a direction; the
       // ones after it start next to the solution (q - R dz) and must end exact.
-      if (!positions(d, t1, it > 1)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
+      if (!positions(d, t1, it > 1 ? kExactMove : kDirectionOnly)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
       // R (nz solves) at the first iteration, for T; the later ones need only qd, qdd, the
       // residual and the update, two solves and one each with G: R^T r = B G^-1 r and
       // R dz = G^-1 B^T dz (the car: 14 + 2 solves per iteration fall to 4).
@@ -285,14 +295,7 @@ class MatrixR final : public FormulationBase {
     // positions (up to 1e-7 on the five-bar at 2 ms: the stopping test accepts updates up
     // to tolerance / theta). Where that estimate exceeds 1e-13, one least-squares velocity
     // correction with the factorized G takes it to round-off, keeping zd.
-    if (rep.residual * d.qd.lpNorm<Eigen::Infinity>() > 1e-13) {
-      const EvalContext xf = ctx(d, d.q, d.qd, t1);
-      sys_.eval_constraints(xf, true);
-      sys_.jac_times(d.qd.data(), c_.data());
-      c_ = -(c_ + sys_.phi_t);
-      least_squares(c_, e_);
-      d.qd += e_;
-    }
+    if (rep.residual * d.qd.lpNorm<Eigen::Infinity>() > 1e-13) correct_velocities(d, t1);
     d.t = t1;
     stepped_ = true;
     record_history(d, dt);
@@ -304,10 +307,16 @@ class MatrixR final : public FormulationBase {
  private:
   // Phi(q, t) = 0 with q[z] = z, by Gauss-Newton on G = Phi_q^T Phi_q + B^T B factorized
   // at the starting point (the Jacobian kept from there: the iterations evaluate Phi
-  // only). With `exact`, G and Phi_q are taken again at the solution when the iterations
-  // moved q, because kinematics() then needs them exactly (R = G^-1 B^T); without, the
-  // Newton iteration on z only needs a direction, and R at the start is 1e-8 close.
-  bool positions(Data& d, double t, bool exact) {
+  // only). G and Phi_q are taken again at the solution when the iterations moved q by more
+  // than `exact_beyond` of the positions' scale: kExactMove where kinematics() needs them
+  // exactly (R = G^-1 B^T); kDirectionOnly in the Newton iteration on z, which only needs a
+  // direction (R at the start is 1e-8 close). `moved_out`: how far they moved q (inf-norm,
+  // summed).
+  static constexpr double kExactMove = 1e-10, kDirectionOnly = std::numeric_limits<double>::infinity();
+  // Up to this move (conform_to_independent without R) G from the start serves the rates,
+  // with correct_velocities(): zd then moves by O(moved^2 |qd|), 1e-12 of |qd|.
+  static constexpr double kStaleMove = 1e-6;
+  bool positions(Data& d, double t, double exact_beyond, double* moved_out = nullptr) {
     for (size_t k = 0; k < z_idx_.size(); ++k) d.q[z_idx_[k]] = z_[static_cast<Eigen::Index>(k)];
     int failed = -1;
     const EvalContext x = ctx(d, d.q, d.qd, t);
@@ -341,11 +350,23 @@ class MatrixR final : public FormulationBase {
     // G at the start stands for G at the solution to O(the move): below 1e-10 of the
     // positions' scale (a Newton iteration after the first moves q by O(dz^2)) its R and
     // velocities are as exact as those of a new factorization.
-    if (!exact || moved <= 1e-10 * position_scale(d.q)) return true;
+    if (moved_out) *moved_out = moved;
+    if (moved <= exact_beyond * position_scale(d.q)) return true;
     sys_.eval_constraints(ctx(d, d.q, d.qd, t), true);
     factor_g();
     ++factorizations_;
     return sys_.factorize(&failed);
+  }
+
+  // Phi_q qd + Phi_t to round-off by one least-squares correction of qd with the factorized
+  // G and Phi_q at q: for velocities from a G taken O(moved) away (its rates leave the
+  // constraints violated by O(moved |qd|)); zd moves by O(moved^2 |qd|).
+  void correct_velocities(Data& d, double t) {
+    sys_.eval_constraints(ctx(d, d.q, d.qd, t), true);
+    sys_.jac_times(d.qd.data(), c_.data());
+    c_ = -(c_ + sys_.phi_t);
+    least_squares(c_, e_);
+    d.qd += e_;
   }
 
   // out = G^-1 Phi_q^T c with the factorized G: the least-squares x with Phi_q x = c and
@@ -390,7 +411,7 @@ class MatrixR final : public FormulationBase {
   void kinematics(Data& d, double t) {
     const EvalContext x0 = ctx(d, d.q, d.qd, t);
     sys_.eval_time_terms(x0);
-    for (size_t k = 0; k < z_idx_.size(); ++k) sys_.solve_unit(z_idx_[k], R_.col(static_cast<Eigen::Index>(k)).data());
+    sys_.solve_units(z_idx_, R_.data());
     d.qd.noalias() = R_.lazyProduct(zd_);
     if (sys_.rheonomic()) {
       c_ = -sys_.phi_t;

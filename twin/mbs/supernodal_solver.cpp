@@ -122,6 +122,8 @@ struct Factor {
   std::vector<double> lx;       // the blocks of L
   std::vector<double> inv_diag;  // 1 / L(j, j)
   std::vector<double> y, z, scratch;  // solve: permuted vector, one supernode's rows; update column
+  std::vector<int> iperm;       // iperm[perm[k]] = k
+  std::vector<double> Y;        // solve_units: the right-hand sides, row-major
 };
 
 TWIN_SIMD_CLONES
@@ -238,12 +240,70 @@ void solve_blocks(Factor& f, const double* b, double* x) {
   for (int k = 0; k < f.n; ++k) x[perm[k]] = y[k];
 }
 
+// X(:, c) = A^-1 e_{ks[c]}: the right-hand sides side by side, row-major in f.Y (row k:
+// kLanes-wide groups of them), so that each entry of L, loaded once, updates them all four
+// lanes at a time. The forward substitution starts at the first supernode holding one of
+// the unit entries (the rows before it stay zero). On the car (R: 14 columns of 70) this
+// is 14 solves at the price of about 4 one by one.
+TWIN_SIMD_CLONES
+void solve_units_blocks(Factor& f, const int* ks, int count, double* X, int ldx) {
+  const int nr = (count + 3) / 4 * 4;  // lanes per row
+  f.Y.assign(static_cast<size_t>(f.n) * static_cast<size_t>(nr), 0.0);
+  double* Y = f.Y.data();
+  const double* L = f.lx.data();
+  int start = f.n;
+  for (int c = 0; c < count; ++c) {
+    const int k = f.iperm[static_cast<size_t>(ks[c])];
+    Y[static_cast<size_t>(k) * nr + c] = 1.0;
+    start = std::min(start, k);
+  }
+  for (const Supernode& s : f.sn) {  // L Y = E
+    if (s.first + s.width <= start) continue;
+    const double* Ls = L + s.offset;
+    const int* rows = f.rows.data() + s.rows;
+    const double* inv = f.inv_diag.data() + s.first;
+    for (int j = 0; j < s.width; ++j) {
+      double* yj = Y + static_cast<ptrdiff_t>(s.first + j) * nr;
+      const double* cj = Ls + static_cast<ptrdiff_t>(j) * s.ld;
+      const v4d d = splat(inv[j]);
+      for (int c = 0; c < nr; c += 4) store4(yj + c, load4(yj + c) * d);
+      for (int i = j + 1; i < s.nrows; ++i) {
+        double* yi = Y + static_cast<ptrdiff_t>(rows[i]) * nr;
+        const v4d l = splat(cj[i]);
+        for (int c = 0; c < nr; c += 4) store4(yi + c, load4(yi + c) - l * load4(yj + c));
+      }
+    }
+  }
+  for (auto s = f.sn.rbegin(); s != f.sn.rend(); ++s) {  // L^T X = Y
+    const double* Ls = L + s->offset;
+    const int* rows = f.rows.data() + s->rows;
+    const double* inv = f.inv_diag.data() + s->first;
+    for (int j = s->width - 1; j >= 0; --j) {
+      double* yj = Y + static_cast<ptrdiff_t>(s->first + j) * nr;
+      const double* cj = Ls + static_cast<ptrdiff_t>(j) * s->ld;
+      for (int i = j + 1; i < s->nrows; ++i) {
+        const double* yi = Y + static_cast<ptrdiff_t>(rows[i]) * nr;
+        const v4d l = splat(cj[i]);
+        for (int c = 0; c < nr; c += 4) store4(yj + c, load4(yj + c) - l * load4(yi + c));
+      }
+      const v4d d = splat(inv[j]);
+      for (int c = 0; c < nr; c += 4) store4(yj + c, load4(yj + c) * d);
+    }
+  }
+  for (int k = 0; k < f.n; ++k) {
+    const double* yk = Y + static_cast<ptrdiff_t>(k) * nr;
+    double* xk = X + f.perm[static_cast<size_t>(k)];
+    for (int c = 0; c < count; ++c) xk[static_cast<ptrdiff_t>(c) * ldx] = yk[c];
+  }
+}
 
 class SupernodalSolver final : public SymmetricSolver {
  public:
   explicit SupernodalSolver(SparseSymbolic sym) {
     f_.n = sym.n;
     f_.perm = std::move(sym.perm);
+    f_.iperm.resize(f_.perm.size());
+    for (size_t k = 0; k < f_.perm.size(); ++k) f_.iperm[static_cast<size_t>(f_.perm[k])] = static_cast<int>(k);
     f_.sn = find_supernodes(sym);
     std::vector<int> sup_of(static_cast<size_t>(f_.n));
     int offset = 0;
@@ -318,6 +378,7 @@ class SupernodalSolver final : public SymmetricSolver {
 
   bool factorize(int* failed) override { return factorize_blocks(f_, failed); }
   void solve(const double* b, double* x) override { solve_blocks(f_, b, x); }
+  void solve_units(const int* ks, int count, double* X, int ldx, int) override { solve_units_blocks(f_, ks, count, X, ldx); }
 
  private:
   Factor f_;

@@ -68,6 +68,10 @@ class System {
   Eigen::VectorXd row_norms_squared() const;  // |Phi_q row|^2 from the last Jacobian
   void solve(const double* b, double* x) { solver_->solve(b, x); }
   void solve_unit(int k, double* x) { solver_->solve_unit(k, x, m_.nq); }
+  // X(:, c) = A^-1 e_{ks[c]}: X column-major, nq x ks.size().
+  void solve_units(const std::vector<int>& ks, double* X) {
+    solver_->solve_units(ks.data(), static_cast<int>(ks.size()), X, m_.nq, m_.nq);
+  }
   std::string solver_name() const { return solver_->name(); }
   bool dense() const { return dense_; }
 

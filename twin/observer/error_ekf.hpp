@@ -26,6 +26,7 @@ class ErrorEkf : public Filter {
   bool tangent_transition(double h);
   // The estimate is stepped, and only it: its step's history carries over the correction.
   void corrected() override { integ_->keep_history(d_); }
+  const Eigen::MatrixXd* estimate_basis() const override { return R_.cols() == nz_ ? &R_ : nullptr; }
   bool tangent_F_ = false;
   double tangent_age_ = 0.0, tangent_h_ = 0.0;  // s of prediction since F_ was taken, and its h
   Eigen::MatrixXd Mb_, Cb_, Kb_, Ma0x_, Ma0v_;  // M^-1 K, M^-1 C (the tangent transition's)

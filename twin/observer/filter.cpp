@@ -192,8 +192,13 @@ void Filter::complete(mbs::Data& d) {
   if (reads_accelerations_ && order_ == 2 && !dependent_) integ_->solve_dynamics(d);
 }
 
-bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R) {
+bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R, const Eigen::MatrixXd* start) {
   const auto& z = coords_;
+  if (start && !dependent_) {
+    start_dq_.noalias() = *start * dx.head(nz_);
+    for (int k = 0; k < nz_; ++k) start_dq_[z[static_cast<size_t>(k)]] = 0.0;  // (set exactly below)
+    d.q += start_dq_;
+  }
   for (int k = 0; k < nz_; ++k) {
     d.q[z[static_cast<size_t>(k)]] += dx[k];
     d.qd[z[static_cast<size_t>(k)]] += dx[nz_ + k];
@@ -207,9 +212,9 @@ bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R) {
   return integ_->conform_to_independent(d, R);
 }
 
-bool Filter::shift(mbs::Data& d, const Eigen::VectorXd& dx) {
-  if (order_ < 3) return move(d, dx);
-  if (!move(d, dx, &shift_R_)) return false;
+bool Filter::shift(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start) {
+  if (order_ < 3) return move(d, dx, nullptr, start);
+  if (!move(d, dx, &shift_R_, start)) return false;
   // M R by the model's mass blocks (the inertial force elements' share is left out).
   shift_MR_.setZero(model_->nq, nz_);
   for (const auto& b : model_->mass)
@@ -272,7 +277,7 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
   counts_.gated += last_.gated;
   if (last_.used == 0) return last_;
   saved_ = d_;
-  if (!shift(d_, dx)) {
+  if (!shift(d_, dx, estimate_basis())) {
     d_ = saved_;
     ++counts_.failed;
     problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";

@@ -147,6 +147,9 @@ class Filter {
   // After a correction moved the estimate d_: a filter that steps d_ itself (the errorEKF)
   // lets the integrator keep the last step's history (Integrator::keep_history).
   virtual void corrected() {}
+  // dq/dz at the estimate d_ when the filter has it from linearize() (the errorEKF's R_),
+  // for the corrected state's start (move()); nullptr otherwise.
+  virtual const Eigen::MatrixXd* estimate_basis() const { return nullptr; }
   // One multibody step of d by h: the inputs at d.t + h set first; the step counted; a
   // step that fails is retried in halves (counts().retried).
   mbs::StepReport step(mbs::Data& d, double h);
@@ -159,15 +162,18 @@ class Filter {
   // Integrator::project.)
   // Its accelerations are then those of the kinematics (zdd kept): complete() gives it
   // those of the dynamics, which accelerometers read, when any sensor needs them.
-  // With R given, it gets dq/dz at the moved state.
-  bool move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R = nullptr);
+  // With R given, it gets dq/dz at the moved state. With `start`, dq/dz at d (nq x nz),
+  // the dependent coordinates start from q + start dz: their position problem then begins
+  // O(dz^2) off the constraints instead of O(dz), and ends in one iteration where it took
+  // several (a correction of the car at 1 kHz: 1 factorization of G instead of 2 to 3).
+  bool move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R = nullptr, const Eigen::MatrixXd* start = nullptr);
   void complete(mbs::Data& d);
   // move(), and with force estimation d.applied_force += B^T R^T M R dzdd (B selects z,
   // R at the moved state): the force on the independent coordinates that holds their new
   // accelerations through the next steps (the random walk lives in the force, not in the
   // model). For a state that is stepped on or becomes the estimate; a state that is only
   // read takes move().
-  bool shift(mbs::Data& d, const Eigen::VectorXd& dx);
+  bool shift(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start = nullptr);
   // initialize(): the estimate assembled and nz_ known, then P0 and the counts.
   void start(const mbs::Data& d0);
   void finish_start(const Eigen::VectorXd& sigma0);
@@ -208,6 +214,7 @@ class Filter {
   JosephWorkspace joseph_;
   mbs::Data saved_;
   Eigen::MatrixXd shift_R_, shift_MR_;  // shift()'s dq/dz and M dq/dz
+  Eigen::VectorXd start_dq_;            // move()'s first-order start
   std::unique_ptr<mbs::Integrator> basis_integ_;  // dependent coordinates: matrix-R, for R
   mbs::Data basis_scratch_;
   Eigen::MatrixXd basis_R_, noise_W_;

@@ -76,12 +76,16 @@ bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::Ve
   ws.llt.solveInPlace(ws.w);
   out.nis = nuk.dot(ws.w);
   out.used = static_cast<int>(k);
-  ws.IKH.noalias() = -ws.K * Hk;
-  ws.IKH.diagonal().array() += 1.0;
-  ws.T.noalias() = ws.IKH * P;
-  ws.Pn.noalias() = ws.T * ws.IKH.transpose();
-  ws.KR.noalias() = ws.K * rk.asDiagonal();
-  ws.Pn.noalias() += ws.KR * ws.K.transpose();
+  // Joseph: (I - K H) P (I - K H)^T + K R K^T, in products of n x k factors only (no n x n
+  // x n one: the car's 28 states and 6 IMU rows, 14 k multiplications instead of 53 k):
+  //   A = (I - K H) P = P - K (P H^T)^T,  then  A (I - K H)^T + K R K^T = A - (A H^T - K R) K^T.
+  // The same expression, evaluated in another order: no use of K's optimality.
+  ws.T = P;
+  ws.T.noalias() -= ws.K * PHtk.transpose();
+  ws.KR.noalias() = ws.T * Hk.transpose();
+  ws.KR.noalias() -= ws.K * rk.asDiagonal();
+  ws.Pn = ws.T;
+  ws.Pn.noalias() -= ws.KR * ws.K.transpose();
   P.noalias() = 0.5 * (ws.Pn + ws.Pn.transpose());
   return true;
 }

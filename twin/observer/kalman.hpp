@@ -42,7 +42,7 @@ bool joseph_update(Eigen::MatrixXd& P, const Eigen::MatrixXd& H, const Eigen::Ve
 // The matrices of one update, kept between calls: a filter updating every few
 // microseconds would otherwise spend a third of its update in malloc and free.
 struct JosephWorkspace {
-  Eigen::MatrixXd PHt, Hk, PHtk, S, Kt, K, IKH, T, Pn, KR;
+  Eigen::MatrixXd PHt, Hk, PHtk, S, Kt, K, T, Pn, KR;
   Eigen::VectorXd nuk, rk, w;
   Eigen::LLT<Eigen::MatrixXd> llt;
   std::vector<Eigen::Index> keep;

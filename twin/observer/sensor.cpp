@@ -163,7 +163,102 @@ double Sensor::h(const double* q, const double* qd, const double* qdd) const {
   return 0.0;
 }
 
+namespace {
+
+mbs::Mat3 skew(const mbs::Vec3& x) {
+  mbs::Mat3 S;
+  S << 0.0, -x.z(), x.y(), x.z(), 0.0, -x.x(), -x.y(), x.x(), 0.0;
+  return S;
+}
+
+// d(planar rate)/du and /dud: h = (u x ud)_z / |u|^2.
+void planar_rate_gradients(const mbs::BodyInfo& b, const double* q, const double* qd, double sign, double* hq, double* hqd) {
+  const mbs::Vec3 u = b.basis[0].value(q), ud = b.basis[0].rate(qd);
+  const double u2 = u.squaredNorm(), h = (u.x() * ud.y() - u.y() * ud.x()) / u2;
+  b.basis[0].add_gradient(sign * (mbs::Vec3(ud.y(), -ud.x(), 0.0) - 2.0 * h * u) / u2, hq);
+  b.basis[0].add_gradient(sign * mbs::Vec3(-u.y(), u.x(), 0.0) / u2, hqd);
+}
+
+// d(p . w)/dq of a body's point p = origin + at_k basis_k, into g.
+void point_gradient(const mbs::BodyInfo& b, const mbs::Vec3& at, const mbs::Vec3& w, double* g) {
+  b.origin.add_gradient(w, g);
+  for (size_t k = 0; k < b.basis.size() && k < 3; ++k) b.basis[k].add_gradient(at[static_cast<Eigen::Index>(k)] * w, g);
+}
+
+}  // namespace
+
 void Sensor::gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd) const {
+  // In closed form: a body's points and basis vectors are linear in q (natural coordinates),
+  // so each reading's gradient is a few 3-vectors pushed through them (LocalExpr::
+  // add_gradient). numeric_gradients() is the central-difference check (the tests).
+  const int n = m_->nq;
+  std::fill_n(hq, n, 0.0);
+  std::fill_n(hqd, n, 0.0);
+  std::fill_n(hqdd, n, 0.0);
+  const double *q = d.q.data(), *qd = d.qd.data(), *qdd = d.qdd.data();
+  switch (spec_.kind) {
+    case SensorKind::encoder: hq[coord_] = 1.0; return;
+    case SensorKind::gyroscope: {
+      if (m_->dim == 2) {
+        planar_rate_gradients(*body_, q, qd, 1.0, hq, hqd);
+        return;
+      }
+      // h = w . m/|m|, m = U a, w = vee(skew(Ud U^-1)) = 1/2 sum_k v_k x ud_k (v_k: row k
+      // of V = U^-1): dh/dud_k = 1/2 mh x v_k; and dh/dU = 1/2 (V [mh]x Ud V)^T + p a^T,
+      // p = (I - mh mh^T) w / |m| (the axis turning with the body).
+      mbs::Mat3 U, Ud;
+      for (int k = 0; k < 3; ++k) {
+        U.col(k) = body_->basis[static_cast<size_t>(k)].value(q);
+        Ud.col(k) = body_->basis[static_cast<size_t>(k)].rate(qd);
+      }
+      const mbs::Mat3 V = U.inverse(), A = Ud * V;
+      const mbs::Vec3 w(0.5 * (A(2, 1) - A(1, 2)), 0.5 * (A(0, 2) - A(2, 0)), 0.5 * (A(1, 0) - A(0, 1)));
+      const mbs::Vec3 m = U * axis_;
+      const double mn = m.norm();
+      const mbs::Vec3 mh = m / mn, p = (w - mh * mh.dot(w)) / mn;
+      const mbs::Mat3 G = 0.5 * (V * skew(mh) * Ud * V).transpose() + p * axis_.transpose();
+      for (int k = 0; k < 3; ++k) {
+        const auto& e = body_->basis[static_cast<size_t>(k)];
+        e.add_gradient(0.5 * mh.cross(mbs::Vec3(V.row(k).transpose())), hqd);
+        e.add_gradient(G.col(k), hq);
+      }
+      return;
+    }
+    case SensorKind::accelerometer: {
+      // h = (a - g) . nh, a = origin'' + at_k basis_k'' (linear in qdd), nh = n/|n|,
+      // n = axis_k basis_k (linear in q).
+      mbs::Vec3 a = body_->origin.rate(qdd), axis = mbs::Vec3::Zero();
+      for (size_t k = 0; k < body_->basis.size() && k < 3; ++k) {
+        a += at_[static_cast<Eigen::Index>(k)] * body_->basis[k].rate(qdd);
+        axis += axis_[static_cast<Eigen::Index>(k)] * body_->basis[k].value(q);
+      }
+      const double an = axis.norm();
+      const mbs::Vec3 nh = axis / an, f = a - gravity_;
+      point_gradient(*body_, at_, nh, hqdd);
+      const mbs::Vec3 p = (f - nh * nh.dot(f)) / an;
+      for (size_t k = 0; k < body_->basis.size() && k < 3; ++k) body_->basis[k].add_gradient(axis_[static_cast<Eigen::Index>(k)] * p, hq);
+      return;
+    }
+    case SensorKind::position: point_gradient(*body_, at_, mbs::Vec3::Unit(spec_.axis), hq); return;
+    case SensorKind::wheel_speed:
+      if (coord_ >= 0) {
+        hqd[coord_] = 1.0;
+        return;
+      }
+      planar_rate_gradients(*body_, q, qd, 1.0, hq, hqd);
+      if (other_) planar_rate_gradients(*other_, q, qd, -1.0, hq, hqd);
+      return;
+    case SensorKind::distance: {
+      const mbs::Vec3 r = body_point(*body_, at_, q) - (other_ ? body_point(*other_, to_, q) : to_);
+      const mbs::Vec3 u = r / r.norm();
+      point_gradient(*body_, at_, u, hq);
+      if (other_) point_gradient(*other_, to_, -u, hq);
+      return;
+    }
+  }
+}
+
+void Sensor::numeric_gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd) const {
   const int n = m_->nq;
   std::fill_n(hq, n, 0.0);
   std::fill_n(hqd, n, 0.0);

@@ -80,8 +80,10 @@ class Sensor {
   bool reads_velocities() const { return spec_.kind == SensorKind::gyroscope || spec_.kind == SensorKind::wheel_speed; }
 
   double measure(const mbs::Data& d) const { return h(d.q.data(), d.qd.data(), d.qdd.data()); }
-  // dh/dq, dh/dqd, dh/dqdd at d (each nq long, overwritten), by central differences.
+  // dh/dq, dh/dqd, dh/dqdd at d (each nq long, overwritten), in closed form.
   void gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd) const;
+  // The same by central differences over the support (the check of gradients()).
+  void numeric_gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd) const;
 
  private:
   double h(const double* q, const double* qd, const double* qdd) const;
@@ -95,7 +97,7 @@ class Sensor {
   mbs::Vec3 axis_ = mbs::Vec3::Zero();     // local coefficients of its body-fixed axis
   mbs::Vec3 to_ = mbs::Vec3::Zero();       // distance: the other end, local to other_ (or world)
   std::vector<int> support_;
-  mutable Eigen::VectorXd xq_, xqd_, xqdd_;  // perturbed copies for gradients()
+  mutable Eigen::VectorXd xq_, xqd_, xqdd_;  // perturbed copies for numeric_gradients()
 };
 
 // The angular velocity (world axes) of a spatial body with three basis vectors, and its
