@@ -230,6 +230,50 @@ TEST(BywireCarModel, OneFactorizationPerStepWithSpinningWheelsOnTheConvergedPath
   EXPECT_LT(gap, 1e-3);
 }
 
+// Matrix-R with R, the tangents and the Newton matrix held for 5 ms (basis_interval, what
+// an errorEKF's estimate steps with): the same trajectory as taking them every step, to the
+// Newton tolerance, through a steering ramp at 20 m/s; basis_age() says when they were
+// taken; an R asked for another state ends the hold.
+TEST(BywireCarModel, MatrixRHoldingItsBasisFollowsTheSameTrajectory) {
+  const auto m = car(cruising(20.0, "[0, 0.2, 0.7], values: [0, 0, -0.004]"));
+  mbs::IntegratorOptions every = mbs::options_from(m->solver);
+  every.formulation = mbs::Formulation::matrix_r;
+  mbs::IntegratorOptions held = every;
+  held.basis_interval = 0.005;
+  auto a = mbs::make_integrator(m, every), b = mbs::make_integrator(m, held);
+  Data da(*m), db(*m);
+  a->initialize(da);
+  b->initialize(db);
+  const double dt = 1e-3;
+  long iterations_a = 0, iterations_b = 0;
+  double violation = 0.0;
+  for (int i = 0; i < 1000; ++i) {
+    const mbs::StepReport ra = a->step(da, dt), rb = b->step(db, dt);
+    ASSERT_TRUE(ra.converged && rb.converged) << ra.message << rb.message;
+    iterations_a += ra.iterations;
+    iterations_b += rb.iterations;
+    EXPECT_EQ(a->basis_age(), 0.0);
+    EXPECT_NEAR(b->basis_age(), (i % 5) * dt, 1e-12) << "step " << i;
+    violation = std::max(violation, mbs::constraint_violation(*m, db).velocity);
+  }
+  const double gap = (vec(*m, da.q, "O") - vec(*m, db.q, "O")).norm();
+  const double yaw_rate_gap = std::abs(da.qd[m->coordinate_index("ux.y")] - db.qd[m->coordinate_index("ux.y")]);
+  RecordProperty("iterations_per_step_every", std::to_string(iterations_a / 1000.0));
+  RecordProperty("iterations_per_step_held", std::to_string(iterations_b / 1000.0));
+  RecordProperty("gap_nm", std::to_string(gap * 1e9));
+  EXPECT_GT(std::abs(da.qd[m->coordinate_index("ux.y")]), 0.05);  // it turns
+  EXPECT_LT(gap, 1e-6);
+  EXPECT_LT(yaw_rate_gap, 1e-6);
+  EXPECT_LT(violation, 1e-8);
+  EXPECT_LT(iterations_b, iterations_a * 5 / 4);
+  // An R at another state (an observer's): the next step takes them again.
+  Eigen::MatrixXd R;
+  Data other = db;
+  ASSERT_TRUE(b->conform_to_independent(other, &R));
+  ASSERT_TRUE(b->step(db, dt).converged);
+  EXPECT_EQ(b->basis_age(), 0.0);
+}
+
 // Full throttle from rest for 12 s: once moving, the gearbox holds the engine between its
 // shift speeds (each upshift lands above the downshift speed); 0-100 km/h takes about
 // 12.5 s, in third gear.

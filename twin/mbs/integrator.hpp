@@ -38,6 +38,13 @@ struct IntegratorOptions {
   int dense_below = 17;       // automatic: dense Cholesky below this many coordinates
   bool full_newton = false;   // refactorize at every iteration (default: modified Newton)
   double penalty_ratio = 1e6;  // ALI3-P, alpha = 0: dt^2/4 alpha |Phi_q row|^2 / M, M the mean of M's diagonal
+  // Matrix-R: R (nz solves), the force elements' tangents and the Newton matrix
+  // T = R^T (M + dt/2 C + dt^2/4 K) R, taken at a step's first iterate, are held over the
+  // next steps of the same dt for this long, s (modified Newton across steps: the
+  // residuals, the updates and the rates stay exact, through G). 0: taken every step.
+  // For an integrator that steps one trajectory (an errorEKF's estimate), not one that
+  // jumps between states.
+  double basis_interval = 0.0;
 };
 IntegratorOptions options_from(const SolverSettings& s);
 
@@ -107,6 +114,9 @@ class Integrator {
   // instead of nz; R there is within the step's Newton updates of R at its end), or at
   // the state of the last conform_to_independent() that asked for R. Empty before any.
   virtual const Eigen::MatrixXd& last_independent_basis() const;
+  // How long before the end of the last step R and the force tangents were taken, s: 0 when
+  // that step took them (IntegratorOptions::basis_interval).
+  virtual double basis_age() const { return 0.0; }
   // The accelerations (and multipliers) of the equations of motion at d.q, d.qd, d.t:
   // what an accelerometer reads at a state an observer made up (a sigma point, a
   // perturbed state), whose d.qdd came from the kinematics. d must be consistent.

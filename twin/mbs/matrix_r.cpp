@@ -95,11 +95,13 @@ class MatrixR final : public FormulationBase {
     e_ = end_q_ = end_qd_ = prev_qdd_ = bzd_ = Eigen::VectorXd::Zero(model_->nq);
     history_ = false;
     stepped_ = false;
+    held_ = false;
     ready_ = true;
   }
 
   const std::vector<int>& independent() const override { return z_idx_; }
   const Eigen::MatrixXd& last_independent_basis() const override { return R_; }
+  double basis_age() const override { return basis_age_; }
 
   bool independent_tangents(Eigen::MatrixXd& M_bar, Eigen::MatrixXd& C_bar, Eigen::MatrixXd& K_bar) override {
     if (!stepped_) return false;
@@ -180,6 +182,7 @@ class MatrixR final : public FormulationBase {
       return true;
     }
     kinematics(d, d.t);
+    held_ = false;  // (R_ is this state's now, not the trajectory's)
     *R = R_;
     return true;
   }
@@ -218,6 +221,9 @@ class MatrixR final : public FormulationBase {
       ez_.setZero();
     }
     const bool tangents = !m.forces.empty();
+    // R, the tangents and T1 of an earlier step, held (IntegratorOptions::basis_interval):
+    // the first iteration then takes the later ones' path.
+    const bool hold = held_ && dt == held_dt_ && basis_age_ + dt < options_.basis_interval * (1.0 - 1e-9);
     factorizations_ = 0;
     int last_iteration = 1;
     double previous = std::numeric_limits<double>::infinity();
@@ -230,18 +236,19 @@ class MatrixR final : public FormulationBase {
       // R (nz solves) at the first iteration, for T; the later ones need only qd, qdd, the
       // residual and the update, two solves and one each with G: R^T r = B G^-1 r and
       // R dz = G^-1 B^T dz (the car: 14 + 2 solves per iteration fall to 4).
-      if (it == 1)
+      const bool fresh = it == 1 && !hold;  // R taken at this iterate
+      if (fresh)
         kinematics(d, t1);
       else
         rates(d, t1);
       const EvalContext x = ctx(d, d.q, d.qd, t1);
-      sys_.eval_forces(x, tangents && it == 1);
+      sys_.eval_forces(x, tangents && fresh);
       // f = dt^2/4 R^T (M qdd - Q)
       r_ = -sys_.Q;
       sys_.mass_add(d.qdd.data(), r_.data());
       // (lazyProduct: coefficient loops; the general product kernels cost more than the
       // flops at these sizes.)
-      if (it == 1) {
+      if (fresh) {
         f_.noalias() = h2 * R_.transpose().lazyProduct(r_);
       } else {
         sys_.solve(r_.data(), r_.data());
@@ -249,7 +256,7 @@ class MatrixR final : public FormulationBase {
       }
       // T = R^T (M + dt/2 C + dt^2/4 K) R, at the first iteration: the later ones move z
       // by O(update), and T with it (modified Newton; the ratio of updates stays ~1e-3).
-      if (it == 1) {
+      if (fresh) {
         for (int k = 0; k < nz; ++k) tangent_times(R_.col(k).data(), dt, MR_.col(k).data());
         T1_.noalias() = R_.transpose().lazyProduct(MR_);
       }
@@ -261,7 +268,7 @@ class MatrixR final : public FormulationBase {
       // next to its solution.
       z_ -= dz_;
       ez_ -= dz_;
-      if (it == 1) {
+      if (fresh) {
         d.q.noalias() -= R_.lazyProduct(dz_);
       } else {
         scatter_independent(dz_);
@@ -283,7 +290,7 @@ class MatrixR final : public FormulationBase {
     // R and S of the last iterate (their change is O(dz), against O(dz / dt^2) in zdd).
     zd_ = zpred_d_ + (2.0 / dt) * ez_;
     zdd_ = zdd_n_ + (4.0 / (dt * dt)) * ez_;
-    if (last_iteration == 1) {
+    if (last_iteration == 1 && !hold) {
       d.qd.noalias() = R_.lazyProduct(zd_);
       if (sys_.rheonomic()) d.qd += sv_;
       d.qdd.noalias() = R_.lazyProduct(zdd_);
@@ -298,6 +305,13 @@ class MatrixR final : public FormulationBase {
     if (rep.residual * d.qd.lpNorm<Eigen::Infinity>() > 1e-13) correct_velocities(d, t1);
     d.t = t1;
     stepped_ = true;
+    if (hold) {
+      basis_age_ += dt;
+    } else {
+      held_ = options_.basis_interval > 0.0;
+      held_dt_ = dt;
+      basis_age_ = 0.0;
+    }
     record_history(d, dt);
     advance_force_states(d, dt);
     rep.factorizations = factorizations_;
@@ -426,6 +440,9 @@ class MatrixR final : public FormulationBase {
     d.qdd += s_;
   }
 
+  bool held_ = false;      // R_, T1_ and the tangents are a step's, to hold (basis_interval)
+  double held_dt_ = 0.0;   // the dt of T1_
+  double basis_age_ = 0.0;  // s from where R_ was taken to the end of the last step
   bool ready_ = false;
   bool stepped_ = false;  // a step evaluated the force tangents
   int factorizations_ = 0;

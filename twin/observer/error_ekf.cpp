@@ -7,8 +7,17 @@
 
 namespace twin::observer {
 
-ErrorEkf::ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o)
-    : Filter(std::move(model), sensors, o) {}
+ErrorEkf::ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o,
+                   bool hold_basis)
+    : Filter(std::move(model), sensors, o) {
+  // F held for transition_interval is the linearization of one step taken then: the
+  // step's own R and Newton matrix of that time serve as long (the car: their nz solves
+  // and nz tangent products once every 5 steps; its RMSE the same to 10 digits).
+  if (hold_basis && o.transition == FilterOptions::Transition::tangent && o.transition_interval > 0.0) {
+    options_.integrator.basis_interval = o.transition_interval;
+    integ_ = mbs::make_integrator(model_, options_.integrator);
+  }
+}
 
 void ErrorEkf::propagate(double h) {
   const mbs::StepReport rep = step(d_, h);
@@ -24,7 +33,10 @@ void ErrorEkf::propagate(double h) {
   // h I; 0, 0, I]).
   bool tangent = false;
   if (options_.transition == FilterOptions::Transition::tangent && order_ == 2) {
-    if (tangent_F_ && h == tangent_h_ && tangent_age_ + h <= options_.transition_interval * (1.0 + 1e-9)) {
+    // (With the basis held, F is taken with it: at the steps that took R and the tangents.)
+    const bool keep = options_.integrator.basis_interval > 0.0 ? integ_->basis_age() > 0.0
+                                                                : tangent_age_ + h <= options_.transition_interval * (1.0 + 1e-9);
+    if (tangent_F_ && h == tangent_h_ && keep) {
       tangent_age_ += h;
       tangent = true;
     } else if (tangent_transition(h)) {
@@ -189,7 +201,7 @@ void ErrorEkf::acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd&
 }
 
 Ekf::Ekf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o, Form form)
-    : ErrorEkf(std::move(model), sensors, o), form_(form) {
+    : ErrorEkf(std::move(model), sensors, o, false), form_(form) {
   if (o.force_estimation) throw std::invalid_argument("the EKF and CD-EKF have no force estimation (the errorEKF has)");
 }
 

@@ -14,7 +14,11 @@ namespace twin::observer {
 
 class ErrorEkf : public Filter {
  public:
-  ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o);
+  // hold_basis: the estimate's steps hold R and the Newton matrix as long as the tangent
+  // transition holds F (IntegratorOptions::basis_interval = transition_interval); the EKF
+  // forms, whose probes step other states, do not.
+  ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o,
+           bool hold_basis = true);
   std::string name() const override { return "errorEKF"; }
 
  protected:
