@@ -111,8 +111,10 @@ class Integrator {
   virtual bool conform_velocities(Data& d);
   // R = dq/dz of the last position and velocity problems this integrator solved: at the
   // first Newton iterate of the last step (the later ones need only qd and qdd, two solves
-  // instead of nz; R there is within the step's Newton updates of R at its end), or at
-  // the state of the last conform_to_independent() that asked for R. Empty before any.
+  // instead of nz; R there is within the step's Newton updates of R at its end), or of
+  // the step that took it when R is held (IntegratorOptions::basis_interval, basis_age()),
+  // or at the state of the last conform_to_independent() that asked for R. Empty before
+  // any.
   virtual const Eigen::MatrixXd& last_independent_basis() const;
   // How long before the end of the last step R and the force tangents were taken, s: 0 when
   // that step took them (IntegratorOptions::basis_interval).
@@ -124,7 +126,8 @@ class Integrator {
   // The mass, damping and stiffness of the equations of motion in the independent
   // coordinates, M_bar = R^T M R, C_bar = R^T C R, K_bar = R^T K R (nz x nz), with the
   // force elements' tangents C = -dQ/dqd, K = -dQ/dq as the last step's Newton iteration
-  // took them (at its first iterate, symmetric parts) and R of its last iterate: the
+  // took them (at its first iterate, symmetric parts; with R held, the step that took R)
+  // and R of its last iterate: the
   // linearization an errorEKF's transition needs (the derivatives of R and of the
   // constraint forces left out). False before any step, and for formulations without
   // independent coordinates.

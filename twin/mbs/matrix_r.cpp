@@ -235,7 +235,8 @@ class MatrixR final : public FormulationBase {
       if (!positions(d, t1, it > 1 ? kExactMove : kDirectionOnly)) return fail(d, rep, it, "the position problem does not converge (singular configuration?)");
       // R (nz solves) at the first iteration, for T; the later ones need only qd, qdd, the
       // residual and the update, two solves and one each with G: R^T r = B G^-1 r and
-      // R dz = G^-1 B^T dz (the car: 14 + 2 solves per iteration fall to 4).
+      // R dz = G^-1 B^T dz (the car: 14 + 2 solves per iteration fall to 4). With R held,
+      // the first takes that path too.
       const bool fresh = it == 1 && !hold;  // R taken at this iterate
       if (fresh)
         kinematics(d, t1);
