@@ -1,0 +1,112 @@
+#include "services/observer/twin_engine.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace twin::services {
+
+TwinEngine::TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::ObserverConfig& cfg, const EngineOptions& o)
+    : model_(std::move(model)),
+      cfg_(cfg),
+      inputs_(*model_, o.inputs),
+      buffer_(static_cast<std::int64_t>(std::llround(o.reorder_window_s * 1e9))) {
+  if (!(o.reorder_window_s >= 0.0) || !std::isfinite(o.reorder_window_s))
+    throw std::invalid_argument("reorder window must be >= 0 s, got " + std::to_string(o.reorder_window_s));
+  for (const auto& ic : cfg_.inputs)
+    if (model_->input_index(ic.input) < 0)
+      throw std::invalid_argument(cfg_.source + ": input '" + ic.input + "' is not an input of " + model_->where());
+  observer::FilterOptions fo = observer::filter_options(cfg_, *model_);
+  if (!model_->inputs.empty()) fo.inputs = [this](double t, mbs::Data& d) { inputs_.evaluate(t, d); };
+  const observer::FilterKind kind = o.filter.empty() ? cfg_.kind : observer::parse_filter_kind(o.filter);
+  filter_ = observer::make_filter(kind, model_, observer::sensor_specs(cfg_), fo);
+}
+
+void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session) {
+  std::map<std::string, std::uint32_t> id;
+  for (const auto& [i, n] : names) id[n] = i;
+  auto find = [&](const std::string& name, const std::string& who) {
+    const auto it = id.find(name);
+    if (it != id.end()) return it->second;
+    std::string list;
+    for (const auto& [i, n] : names) list += (list.empty() ? "" : ", ") + n;
+    throw std::invalid_argument(cfg_.source + ": " + who + " reads channel '" + name + "', which session " + session +
+                                " does not have (channels: " + list + ")");
+  };
+  sensor_of_.clear();
+  input_of_.clear();
+  for (std::size_t k = 0; k < cfg_.sensors.size(); ++k)
+    sensor_of_[find(cfg_.sensors[k].channel, "sensor '" + cfg_.sensors[k].spec.name + "'")] = static_cast<int>(k);
+  // Model inputs <- channels (the observer file's, else bywire.<input>), when the session
+  // sends them as channels; a session that sends by-wire commands instead feeds add_input.
+  for (std::size_t i = 0; i < model_->inputs.size(); ++i) {
+    std::string ch = "bywire." + model_->inputs[i].name;
+    for (const auto& ic : cfg_.inputs)
+      if (ic.input == model_->inputs[i].name) ch = ic.channel;
+    const auto it = id.find(ch);
+    if (it != id.end()) input_of_[it->second] = static_cast<int>(i);
+  }
+}
+
+int TwinEngine::input_of_channel(std::uint32_t channel) const {
+  const auto it = input_of_.find(channel);
+  return it == input_of_.end() ? -1 : it->second;
+}
+
+bool TwinEngine::add(std::uint32_t channel, std::int64_t t_ns, double value) {
+  if (sensor_of_.count(channel)) return buffer_.push({t_ns, channel, value});
+  const auto in = input_of_.find(channel);
+  if (in != input_of_.end()) {
+    add_input(in->second, t_ns, value);
+    return true;
+  }
+  ++counts_.unknown_channel;
+  return true;
+}
+
+void TwinEngine::add_input(int input, std::int64_t t_ns, double value_si) { inputs_.add(input, t_ns, value_si); }
+
+int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update) {
+  ready_.clear();
+  buffer_.release(flush, ready_);
+  if (ready_.empty()) return 0;
+  if (!started_) {
+    // The clock from the first sample, and the filter started with the inputs known by
+    // then (the window's worth beyond it).
+    origin_ns_ = ready_.front().t_ns < 1'000'000'000'000'000LL ? 0 : ready_.front().t_ns;
+    inputs_.set_origin(origin_ns_);
+    filter_->initialize(mbs::Data(*model_), cfg_.sigma_position, cfg_.sigma_velocity, cfg_.sigma_acceleration);
+    started_ = true;
+  }
+  int updates = 0;
+  std::size_t i = 0;
+  while (i < ready_.size()) {
+    const std::int64_t t_ns = ready_[i].t_ns;
+    update_.t_ns = t_ns;
+    update_.t = 1e-9 * static_cast<double>(t_ns - origin_ns_);
+    update_.sensors.clear();
+    update_.values.clear();
+    std::vector<observer::Measurement> ms;
+    for (; i < ready_.size() && ready_[i].t_ns == t_ns; ++i) {
+      const int s = sensor_of_.at(ready_[i].channel);
+      ms.push_back({s, update_.t, ready_[i].value});
+      update_.sensors.push_back(s);
+      update_.values.push_back(ready_[i].value);
+    }
+    if (update_.t < filter_->estimate().t) continue;  // (before the model's start)
+    try {
+      filter_->predict_to(update_.t);
+    } catch (const std::runtime_error& e) {
+      ++counts_.prediction_failed;
+      problem_ = e.what();
+      continue;
+    }
+    update_.outcome = filter_->correct(ms);
+    counts_.applied += static_cast<long>(ms.size());
+    ++counts_.updates;
+    ++updates;
+    if (on_update) on_update(update_);
+  }
+  return updates;
+}
+
+}  // namespace twin::services

@@ -1,0 +1,88 @@
+#pragma once
+// One vehicle's twin, apart from the transport: the model and its observer fed samples in
+// whatever order they arrive. Sensor samples go through a reorder window and are applied
+// in source time, those of one time together (one filter update); by-wire samples set the
+// model's inputs (held or interpolated between samples). twin-observer runs one engine per
+// vehicle over DDS; tests run it in-process.
+//
+// The session's clock: a session that counts from 0 keeps its times; one in ns since the
+// epoch counts from its first sensor sample, as twinctl estimate does, so the two agree.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "services/observer/live_inputs.hpp"
+#include "services/observer/reorder_buffer.hpp"
+#include "twin/observer/config.hpp"
+#include "twin/observer/filter.hpp"
+
+namespace twin::services {
+
+struct EngineOptions {
+  double reorder_window_s = 0.05;  // a sample waits for samples this much newer
+  InputHold inputs = InputHold::linear;
+  std::string filter;  // "": the observer file's kind
+};
+
+// One filter update: the sensors' readings of one source time.
+struct EngineUpdate {
+  std::int64_t t_ns = 0;
+  double t = 0.0;                 // s on the session's clock
+  std::vector<int> sensors;       // sensor index (the observer file's order) of each reading
+  std::vector<double> values;
+  observer::UpdateOutcome outcome;  // innovations of the finite readings, in order
+};
+
+struct EngineCounts {
+  long applied = 0;          // readings given to the filter
+  long updates = 0;          // filter updates (source times)
+  long unknown_channel = 0;  // samples of channels no sensor or input reads
+  long prediction_failed = 0;  // predictions that did not converge (their readings skipped)
+};
+
+class TwinEngine {
+ public:
+  TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::ObserverConfig& cfg, const EngineOptions& o);
+  // The session's channels (a catalog: id -> name): the sensors' and inputs' channels
+  // resolved by name. Throws std::invalid_argument naming the channel a sensor or input
+  // reads and the session lacks. Inputs may instead come by role (add_input).
+  void set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session);
+  // A sample of a channel: a sensor's goes to the reorder buffer (false: late, dropped),
+  // an input's to the inputs; others are counted and ignored.
+  bool add(std::uint32_t channel, std::int64_t t_ns, double value);
+  // A by-wire command for model input i (SI units).
+  void add_input(int input, std::int64_t t_ns, double value_si);
+  // Applies the samples the window has closed on (every one with flush); on_update is
+  // called after each filter update. Returns the updates made.
+  int advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update = {});
+
+  const observer::Filter& filter() const { return *filter_; }
+  const mbs::Model& model() const { return *model_; }
+  const observer::ObserverConfig& config() const { return cfg_; }
+  bool started() const { return started_; }
+  std::int64_t origin_ns() const { return origin_ns_; }
+  const ReorderCounts& reorder_counts() const { return buffer_.counts(); }
+  const EngineCounts& counts() const { return counts_; }
+  // The model input each channel drives (set_channels), for a caller that routes by-wire.
+  int input_of_channel(std::uint32_t channel) const;
+  const std::string& last_problem() const { return problem_; }
+
+ private:
+  std::shared_ptr<const mbs::Model> model_;
+  observer::ObserverConfig cfg_;
+  std::unique_ptr<observer::Filter> filter_;
+  LiveInputs inputs_;
+  ReorderBuffer buffer_;
+  std::map<std::uint32_t, int> sensor_of_, input_of_;  // channel -> sensor / model input
+  bool started_ = false;
+  std::int64_t origin_ns_ = 0;
+  EngineCounts counts_;
+  std::vector<TimedSample> ready_;
+  EngineUpdate update_;
+  std::string problem_;
+};
+
+}  // namespace twin::services
