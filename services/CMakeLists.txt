@@ -32,13 +32,9 @@ endfunction()
 twin_service(ingest twin-ingest twin_services_common twin_ingest)
 twin_service(record twin-record twin_services_common twin_mcap)
 twin_service(monitor twin-monitor twin_services_common twin_ingest twin_metrics yaml-cpp nlohmann_json::nlohmann_json)
-# twin-observer's engine: one vehicle's twin apart from the transport (reorder window,
-# live inputs, the observer); the service over DDS builds on it.
-file(GLOB TWIN_OBSERVER_SERVICE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/observer/*.cpp)
-list(REMOVE_ITEM TWIN_OBSERVER_SERVICE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/observer/main.cpp)
-add_library(twin_observer_service STATIC ${TWIN_OBSERVER_SERVICE_SOURCES})
-target_include_directories(twin_observer_service PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(twin_observer_service PUBLIC twin_observer twin_models twin_ingest)
-twin_service(twinctl twinctl twin_services_common twin_ingest twin_mcap twin_models twin_observer twin_monitor_service twin_metrics
+# twin-observer, the twin service; its engine (services/observer/twin_engine.hpp: one
+# vehicle's twin apart from the transport) is what twinctl estimate writes its CSV with.
+twin_service(observer twin-observer twin_services_common twin_observer twin_models twin_ingest)
+twin_service(twinctl twinctl twin_services_common twin_ingest twin_mcap twin_models twin_observer twin_observer_service twin_monitor_service twin_metrics
              twin_plot nlohmann_json::nlohmann_json)
 install(FILES ${PROJECT_SOURCE_DIR}/deploy/profiles/twin.xml DESTINATION share/twin/profiles)

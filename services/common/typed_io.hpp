@@ -71,4 +71,22 @@ class TypedReader : public eprosima::fastdds::dds::DataReaderListener {
   eprosima::fastdds::dds::DataReader* reader_;
 };
 
+// Takes every available sample of a raw `reader`, decoded into `sample`, calling f for
+// each; returns how many were taken. (For a service that polls its readers from one
+// thread instead of listening.)
+template <class PubSubType, class F>
+std::size_t drain(eprosima::fastdds::dds::DataReader* reader, RawSample& raw, typename PubSubType::type& sample, F&& f) {
+  PubSubType type;
+  eprosima::fastdds::dds::SampleInfo info;
+  std::size_t n = 0;
+  while (reader->take_next_sample(&raw, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    if (deserialize_from_raw(type, raw, &sample)) {
+      f(sample);
+      ++n;
+    }
+  }
+  return n;
+}
+
 }  // namespace twin::dds

@@ -37,22 +37,7 @@ constexpr std::string_view kState = "twin/state";
 constexpr std::string_view kComfort = "twin/metrics/comfort";
 constexpr std::string_view kValidation = "twin/metrics/validation";
 
-// Takes every available sample of `reader`, decoded into `sample`, calling f for each.
-// Returns how many were taken.
-template <class PubSubType, class F>
-std::size_t drain(DataReader* reader, dds::RawSample& raw, typename PubSubType::type& sample, F&& f) {
-  PubSubType type;
-  SampleInfo info;
-  std::size_t n = 0;
-  while (reader->take_next_sample(&raw, &info) == ReturnCode_t::RETCODE_OK) {
-    if (!info.valid_data) continue;
-    if (dds::deserialize_from_raw(type, raw, &sample)) {
-      f(sample);
-      ++n;
-    }
-  }
-  return n;
-}
+using dds::drain;
 
 twin::msg::NamedValue named(const std::string& name, double value, const std::string& unit) {
   twin::msg::NamedValue v;

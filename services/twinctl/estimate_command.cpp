@@ -16,6 +16,7 @@
 
 #include "ingest/manifest.hpp"
 #include "ingest/session.hpp"
+#include "services/observer/estimate_csv.hpp"
 #include "services/twinctl/command_output.hpp"
 #include "ingest/units.hpp"
 #include "twin/models/input_table.hpp"
@@ -124,17 +125,27 @@ int run_observer_session(const SessionOptions& o) {
   fs::create_directories(o.out);
   const std::vector<std::string> in_channels = input_channels(*model, cfg);
   if (!inputs.empty()) {
-    // The by-wire commands as the vehicle sent them: the rows of the inputs file.
+    // The by-wire commands as a vehicle sends them, at 100 Hz (and at each row of the inputs
+    // file, so that they interpolate to the truth's inputs exactly), over the session: a
+    // live twin interpolating them needs the next command within its reorder window.
     std::ofstream f(fs::path(o.out) / "bywire.csv");
     f << "t";
     for (const auto& c : in_channels) f << "," << c;
     f << "\n";
+    std::vector<double> times;
+    for (long k = 0; k * 0.01 <= o.duration + 1e-9; ++k) times.push_back(0.01 * static_cast<double>(k));
+    for (double t : inputs.times())
+      if (t <= o.duration) times.push_back(t);
+    std::sort(times.begin(), times.end());
+    times.erase(std::unique(times.begin(), times.end(), [](double a, double b) { return std::abs(a - b) < 1e-9; }), times.end());
     char buf[64];
-    for (size_t r = 0; r < inputs.times().size(); ++r) {
-      std::snprintf(buf, sizeof buf, "%.9f", inputs.times()[r]);
+    mbs::Data at(*model);
+    for (double t : times) {
+      inputs.evaluate(t, at);
+      std::snprintf(buf, sizeof buf, "%.9f", t);
       f << buf;
       for (size_t i = 0; i < in_channels.size(); ++i) {
-        std::snprintf(buf, sizeof buf, ",%.17g", inputs.values(static_cast<int>(i))[r]);
+        std::snprintf(buf, sizeof buf, ",%.17g", at.input_value[static_cast<Eigen::Index>(i)]);
         f << buf;
       }
       f << "\n";
@@ -401,8 +412,6 @@ int run_estimate(const EstimateOptions& o) {
   const observer::FilterKind kind = o.filter.empty() ? cfg.kind : observer::parse_filter_kind(o.filter);
   auto filter = observer::make_filter(kind, model, specs, fo);
   filter->initialize(mbs::Data(*model), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration);
-  const auto& z = filter->state_coordinates();
-  const int nz = filter->state_coordinate_count(), order = filter->state_size() / nz;
   auto open = mbs::make_integrator(model, fo.integrator);
   mbs::Data od(*model);
   apply_inputs(od.t, od);
@@ -411,18 +420,7 @@ int run_estimate(const EstimateOptions& o) {
   double open_stalled_at = 0.0;
   std::string open_problem;
 
-  std::ofstream out(o.out);
-  if (!out) throw std::runtime_error("cannot write " + o.out);
-  out << "t";
-  const char* blocks[3] = {"", "v:", "a:"};
-  for (int b = 0; b < order; ++b)
-    for (int c : z) out << "," << blocks[b] << model->coords[static_cast<size_t>(c)].name << "," << blocks[b] << model->coords[static_cast<size_t>(c)].name << ".std";
-  if (fo.force_estimation)
-    for (int c : z) out << ",force:" << model->coords[static_cast<size_t>(c)].name;
-  if (chassis)
-    for (const auto& n : chassis->names()) out << ",chassis:" << n;
-  for (const auto& s : cfg.sensors) out << ",innovation:" << s.spec.name << ",innovation_std:" << s.spec.name;
-  out << ",nis,used\n";
+  EstimateCsv csv(o.out, *filter, cfg, chassis.get());
 
   // Squared errors of the estimate and of the open loop against a truth channel.
   // (The open loop's stop when its model's step fails.)
@@ -450,7 +448,6 @@ int run_estimate(const EstimateOptions& o) {
   size_t i = 0;
   int last_percent = -1;
   const std::int64_t last_ns = samples.back().t_ns;
-  char buf[64];
   while (i < samples.size()) {
     const std::int64_t t_ns = samples[i].t_ns;
     std::vector<observer::Measurement> ms;
@@ -484,28 +481,13 @@ int run_estimate(const EstimateOptions& o) {
     filter_seconds += std::chrono::duration<double>(filter_end - correct_start).count();
     nis_sum += u.nis;
     nis_dof += u.used;
-    std::snprintf(buf, sizeof buf, "%.9f", t);
-    out << buf;
+    std::vector<int> sensors;
+    std::vector<double> values;
+    for (const auto& m : ms) sensors.push_back(m.sensor), values.push_back(m.value);
+    csv.row(t, *filter, sensors, values, u);
     const auto& e = filter->estimate();
-    const Eigen::MatrixXd& P = filter->covariance();
-    for (int b = 0; b < order; ++b)
-      for (int k = 0; k < nz; ++k) {
-        const int c = z[static_cast<size_t>(k)];
-        const double v = b == 0 ? e.q[c] : b == 1 ? e.qd[c] : e.qdd[c];
-        std::snprintf(buf, sizeof buf, ",%.12g,%.6g", v, std::sqrt(P(b * nz + k, b * nz + k)));
-        out << buf;
-      }
-    if (fo.force_estimation)
-      for (int c : z) {
-        std::snprintf(buf, sizeof buf, ",%.8g", filter->applied_force()[c]);
-        out << buf;
-      }
     if (chassis) {
       const std::vector<double> est = chassis->read(e), open_loop = chassis->read(od);
-      for (double v : est) {
-        std::snprintf(buf, sizeof buf, ",%.9g", v);
-        out << buf;
-      }
       // Against the truth; the sideslip only while the truth moves at more than 1 m/s (at
       // rest it is not defined).
       for (const auto& [channel, k] : chassis_truth) {
@@ -518,19 +500,6 @@ int run_estimate(const EstimateOptions& o) {
         accumulate(channel, t_ns, est[k], open_loop[k], chassis_errors[k]);
       }
     }
-    std::vector<double> innov(cfg.sensors.size(), std::nan("")), innov_std(cfg.sensors.size(), std::nan(""));
-    for (size_t a = 0, used = 0; a < ms.size() && used < u.innovation.size(); ++a) {
-      if (!std::isfinite(ms[a].value)) continue;
-      innov[static_cast<size_t>(ms[a].sensor)] = u.innovation[used];
-      innov_std[static_cast<size_t>(ms[a].sensor)] = std::sqrt(u.innovation_var[used]);
-      ++used;
-    }
-    for (size_t a = 0; a < cfg.sensors.size(); ++a) {
-      std::snprintf(buf, sizeof buf, ",%.6g,%.6g", innov[a], innov_std[a]);
-      out << buf;
-    }
-    std::snprintf(buf, sizeof buf, ",%.6g,%d\n", u.nis, u.used);
-    out << buf;
     ++rows;
     for (const auto& tt : truth) {
       accumulate(tt.pos, t_ns, e.q[tt.coord], od.q[tt.coord], pos_errors[tt.coord]);

@@ -5,12 +5,13 @@ set(sys ${CMAKE_CURRENT_SOURCE_DIR})
 set(out ${CMAKE_CURRENT_BINARY_DIR})
 set(sessions ${PROJECT_SOURCE_DIR}/tests/data/f1tenth)
 
-# Domains: 20 + 8 * (hash of the build folder mod 26) + the test's own offset (0-7), so two
-# build trees on one host (a developer's and a clean clone) do not hear each other
-# (at most 20 + 8 * 25 + 7 = 227, below Fast DDS's limit of 232).
+# Domains: 20 + 16 * (hash of the build folder mod 13) + the test's own offset (0-15), so
+# two build trees on one host (a developer's and a clean clone) do not hear each other
+# (at most 20 + 16 * 12 + 15 = 227, below Fast DDS's limit of 232). Offset 4 is the
+# integration tests' (tests/integration) and the system tests' that use no DDS.
 string(MD5 build_hash "${CMAKE_BINARY_DIR}")
 string(SUBSTRING "${build_hash}" 0 2 build_hash)
-math(EXPR domain_base "20 + 8 * (0x${build_hash} % 26)")
+math(EXPR domain_base "20 + 16 * (0x${build_hash} % 13)")
 function(twin_system_test name offset)
   math(EXPR domain "${domain_base} + ${offset}")
   add_test(NAME system.${name} COMMAND ${ARGN})
@@ -33,3 +34,5 @@ twin_system_test(estimate_vehicles 4 ${sys}/estimate_vehicles.sh ${out}/estimate
 twin_system_test(monitor_live_offline 6 ${sys}/monitor_live_offline.sh ${out}/monitor_live_offline)
 # Mostly without DDS (twinctl); twin-monitor stops at its config before joining a domain.
 twin_system_test(monitor_bad_input 7 ${sys}/monitor_bad_input.sh ${out}/monitor_bad_input)
+# twin-observer live over DDS against twinctl estimate offline, on a synthetic car session.
+twin_system_test(observer_live_offline 8 ${sys}/observer_live_offline.sh ${out}/observer_live_offline)

@@ -21,7 +21,7 @@ run_expect 0 "$out/car_session.log" "$twinctl" observer-session "$root/twin/mode
   --duration 8 --out "$out/car"
 expect_eq "IMU rows (header + 8000, every 1 ms step)" "$(wc -l < "$out/car/readings.csv")" 8001
 expect_eq "wheel-speed rows (header + 800, at 100 Hz)" "$(wc -l < "$out/car/readings_100hz.csv")" 801
-expect_eq "by-wire rows (the inputs file's 8)" "$(wc -l < "$out/car/bywire.csv")" 9
+expect_eq "by-wire rows (header + 801: at 100 Hz over 8 s; the inputs file's 8 rows fall on that grid)" "$(wc -l < "$out/car/bywire.csv")" 802
 RUN_TIMEOUT=300 run_expect 0 "$out/car_errorekf.log" "$twinctl" estimate "${car[@]}" --session "$out/car/session.yaml" \
   --observer "$observers/bywire_car_imu_wheels.yaml" --out "$out/car_errorekf.csv" --summary-json "$out/car_errorekf.json" -q
 for q in forward_velocity yaw_rate; do

@@ -132,6 +132,8 @@ class Filter {
   int independent_count() const { return static_cast<int>(basis_coords_.size()); }
   // With force estimation: the estimated generalized forces (nq; zero without).
   const Eigen::VectorXd& applied_force() const { return d_.applied_force; }
+  bool force_estimation() const { return order_ == 3; }
+  const mbs::Model& model() const { return *model_; }
 
  protected:
   // Throws std::invalid_argument on a sensor that does not fit the model, or on a

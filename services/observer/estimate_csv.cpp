@@ -1,0 +1,77 @@
+#include "services/observer/estimate_csv.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace twin::services {
+
+EstimateCsv::EstimateCsv(const std::string& path, const observer::Filter& f, const observer::ObserverConfig& cfg,
+                         const observer::ChassisStates* chassis)
+    : out_(path), chassis_(chassis), sensors_(cfg.sensors.size()), force_(f.force_estimation()) {
+  if (!out_) throw std::runtime_error("cannot write " + path);
+  for (const auto& s : cfg.sensors) sensor_names_.push_back(s.spec.name);
+}
+
+void EstimateCsv::header(const observer::Filter& f) {
+  // (At the first row: the state's coordinates are known once the filter has started.)
+  const mbs::Model& m = f.model();
+  const auto& z = f.state_coordinates();
+  const int order = f.state_size() / f.state_coordinate_count();
+  out_ << "t";
+  const char* blocks[3] = {"", "v:", "a:"};
+  for (int b = 0; b < order; ++b)
+    for (int c : z) out_ << "," << blocks[b] << m.coords[static_cast<size_t>(c)].name << "," << blocks[b] << m.coords[static_cast<size_t>(c)].name << ".std";
+  if (force_)
+    for (int c : z) out_ << ",force:" << m.coords[static_cast<size_t>(c)].name;
+  if (chassis_)
+    for (const auto& n : chassis_->names()) out_ << ",chassis:" << n;
+  for (const auto& s : sensor_names_) out_ << ",innovation:" << s << ",innovation_std:" << s;
+  out_ << ",nis,used\n";
+  header_ = true;
+}
+
+void EstimateCsv::row(double t, const observer::Filter& f, const std::vector<int>& sensors, const std::vector<double>& values,
+                      const observer::UpdateOutcome& u) {
+  if (!header_) header(f);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9f", t);
+  out_ << buf;
+  const auto& e = f.estimate();
+  const Eigen::MatrixXd& P = f.covariance();
+  const auto& z = f.state_coordinates();
+  const int nz = f.state_coordinate_count(), order = f.state_size() / nz;
+  for (int b = 0; b < order; ++b)
+    for (int k = 0; k < nz; ++k) {
+      const int c = z[static_cast<size_t>(k)];
+      const double v = b == 0 ? e.q[c] : b == 1 ? e.qd[c] : e.qdd[c];
+      std::snprintf(buf, sizeof buf, ",%.12g,%.6g", v, std::sqrt(P(b * nz + k, b * nz + k)));
+      out_ << buf;
+    }
+  if (force_)
+    for (int c : z) {
+      std::snprintf(buf, sizeof buf, ",%.8g", f.applied_force()[c]);
+      out_ << buf;
+    }
+  if (chassis_)
+    for (double v : chassis_->read(e)) {
+      std::snprintf(buf, sizeof buf, ",%.9g", v);
+      out_ << buf;
+    }
+  // (The outcome lists the finite readings only, in order.)
+  std::vector<double> innov(sensors_, std::nan("")), innov_std(sensors_, std::nan(""));
+  for (size_t a = 0, used = 0; a < sensors.size() && used < u.innovation.size(); ++a) {
+    if (!std::isfinite(values[a])) continue;
+    innov[static_cast<size_t>(sensors[a])] = u.innovation[used];
+    innov_std[static_cast<size_t>(sensors[a])] = std::sqrt(u.innovation_var[used]);
+    ++used;
+  }
+  for (size_t a = 0; a < sensors_; ++a) {
+    std::snprintf(buf, sizeof buf, ",%.6g,%.6g", innov[a], innov_std[a]);
+    out_ << buf;
+  }
+  std::snprintf(buf, sizeof buf, ",%.6g,%d\n", u.nis, u.used);
+  out_ << buf;
+}
+
+}  // namespace twin::services

@@ -1,0 +1,54 @@
+// twin-observer: the twin service. The model and its observer synchronized with the live
+// stream over DDS; the estimated state for everyone else.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "services/common/logging.hpp"
+#include "services/common/shutdown.hpp"
+#include "services/observer/observer_service.hpp"
+
+int main(int argc, char** argv) {
+  twin::services::ObserverServiceOptions o;
+  o.node.service_name = "twin-observer";
+  std::string log_level;
+  CLI::App app{
+      "twin-observer: keeps a multibody model synchronized with a vehicle's stream through a state observer.\n"
+      "Subscribes twin/catalog, twin/sensors and twin/bywire; puts the samples back in source time within a\n"
+      "reorder window (older ones are counted late, not applied), drives the model's inputs from the by-wire\n"
+      "commands and updates the observer at each measurement time. Publishes twin/state (coordinates,\n"
+      "velocities, standard deviations, chassis states), twin/innovation (per sensor) and twin/health.\n"
+      "See docs/observer_service.md.\n\n"
+      "Example:\n"
+      "  twin-observer --model twin/models/bywire_car.yaml --observer examples/observers/bywire_car_imu_wheels.yaml \\\n"
+      "      --exit-on-end --out estimate.csv\n"};
+  app.add_option("--model", o.model, "model file (twin-model/1)")->required()->check(CLI::ExistingFile);
+  app.add_option("--observer", o.observer, "observer file (twin-observer/1: filter, noises, sensors and their channels, inputs)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", o.overrides, "change the model file: PATH=VALUE (repeatable), as twinctl --set");
+  app.add_option("--filter", o.filter, "errorekf, ekf, cdekf, ukf or ssukf (default: the observer file's)");
+  app.add_option("--vehicle", o.vehicle, "the vehicle id to follow (default: every vehicle, a filter each)");
+  app.add_option("--reorder-window", o.reorder_window_s, "s of source time a sample waits for older ones (default 0.05)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--inputs", o.inputs, "by-wire inputs between samples: held or linear (default)")->check(CLI::IsMember({"held", "linear"}));
+  app.add_option("--state-rate", o.state_rate_hz, "twin/state per second of source time (default 0: every update)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--out", o.out, "also write the estimate as CSV, the columns of twinctl estimate (one vehicle)");
+  app.add_flag("--exit-on-end", o.exit_on_end, "exit once the session has ended (twin-ingest reports FINISHED or FAILED)");
+  app.add_option("--idle-timeout", o.idle_timeout_s, "wall seconds without data that end a session (0: never)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", o.duration_s, "stop after this many wall seconds (0: until stopped)")->check(CLI::NonNegativeNumber);
+  twin::dds::add_node_options(app, o.node);
+  twin::dds::add_log_option(app, log_level);
+  app.footer("Exit status: 0 done, 1 failure, 2 bad input (model, observer file, a session it cannot read).");
+  CLI11_PARSE(app, argc, argv);
+
+  twin::dds::setup_logging("twin-observer", log_level);
+  twin::dds::Shutdown::install();
+  try {
+    return twin::services::run_observer_service(o);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

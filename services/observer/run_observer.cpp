@@ -1,0 +1,391 @@
+// twin-observer over DDS: twin/catalog + twin/sensors + twin/bywire -> TwinEngine (one per
+// vehicle and session) -> twin/state, twin/innovation, twin/health.
+//
+// One thread takes every reader's samples in turn (no listeners: the engines need no
+// locks), advances the engines past what their reorder windows have closed on, and
+// publishes. A session ends when the twin-ingest that sends it reports FINISHED or FAILED
+// on twin/health (it does so once every reader acknowledged its samples: one more pass
+// over the readers takes the last of them), when a new session of the vehicle begins,
+// after --idle-timeout, or on a signal; its engine then applies everything it holds.
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include <spdlog/spdlog.h>
+
+#include "bywirePubSubTypes.h"
+#include "catalogPubSubTypes.h"
+#include "healthPubSubTypes.h"
+#include "innovationPubSubTypes.h"
+#include "sensorsPubSubTypes.h"
+#include "statePubSubTypes.h"
+#include "services/common/health.hpp"
+#include "services/common/shutdown.hpp"
+#include "services/common/typed_io.hpp"
+#include "services/observer/estimate_csv.hpp"
+#include "services/observer/observer_service.hpp"
+#include "services/observer/twin_engine.hpp"
+#include "twin/models/model_file.hpp"
+#include "twin/observer/chassis_states.hpp"
+
+namespace twin::services {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr std::string_view kState = "twin/state", kInnovation = "twin/innovation";
+// Batches of a vehicle whose catalog has not come yet are kept, up to this many.
+constexpr std::size_t kPendingBatches = 100000;
+
+// The ByWireCommand field of a catalog role, and its `present` bit (bywire.idl).
+struct Role {
+  const char* name;
+  std::uint32_t bit;
+  double (twin::msg::ByWireCommand::*field)() const;
+};
+const Role kRoles[] = {{"steering_angle", 1, &twin::msg::ByWireCommand::steering_angle_rad},
+                       {"throttle", 2, &twin::msg::ByWireCommand::throttle},
+                       {"brake_pressure", 4, &twin::msg::ByWireCommand::brake_pressure_pa},
+                       {"speed_command", 8, &twin::msg::ByWireCommand::speed_command_mps}};
+
+struct VehicleTwin {
+  std::string vehicle, session;
+  std::unique_ptr<TwinEngine> engine;
+  std::unique_ptr<observer::ChassisStates> chassis;
+  std::unique_ptr<EstimateCsv> csv;
+  std::vector<std::pair<const Role*, int>> bywire;  // role -> model input
+  std::uint64_t seq_state = 0, seq_innovation = 0;
+  std::int64_t last_state_ns = INT64_MIN;
+  Clock::time_point last_data = Clock::now();
+  bool ended = false;
+  long bywire_samples = 0;
+};
+
+twin::msg::NamedValue named(const std::string& name, double value, double std_dev, const std::string& unit) {
+  twin::msg::NamedValue v;
+  v.name(name);
+  v.value(value);
+  v.std_dev(std_dev);
+  v.unit(unit);
+  return v;
+}
+
+}  // namespace
+
+int run_observer_service(const ObserverServiceOptions& o) {
+  // Bad input first, before any DDS: the files.
+  observer::ObserverConfig cfg;
+  std::shared_ptr<const mbs::Model> model;
+  EngineOptions eo;
+  try {
+    cfg = observer::load_observer_config(o.observer);
+    std::vector<std::string> all = observer::model_overrides(cfg);
+    all.insert(all.end(), o.overrides.begin(), o.overrides.end());
+    model = std::make_shared<const mbs::Model>(models::load_model(o.model, all));
+    eo.reorder_window_s = o.reorder_window_s;
+    eo.inputs = parse_input_hold(o.inputs);
+    eo.filter = o.filter;
+    TwinEngine probe(model, cfg, eo);  // (the filter and inputs build: refused here, not per vehicle)
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+
+  dds::Node node(o.node);
+  using eprosima::fastdds::dds::DataReader;
+  DataReader* r_catalog = node.reader(dds::kCatalog, nullptr, /*raw=*/true);
+  DataReader* r_sensors = node.reader(dds::kSensors, nullptr, /*raw=*/true);
+  DataReader* r_bywire = node.reader(dds::kByWire, nullptr, /*raw=*/true);
+  DataReader* r_health = node.reader(dds::kHealth, nullptr, /*raw=*/true);
+  dds::TypedWriter<twin::msg::EstimatedStatePubSubType> w_state(node, kState);
+  dds::TypedWriter<twin::msg::InnovationPubSubType> w_innovation(node, kInnovation);
+
+  std::map<std::string, VehicleTwin> twins;
+  std::map<std::string, std::vector<twin::msg::SensorBatch>> pending;  // before their catalog
+  std::mutex snapshot_mutex;  // the health report reads these from its thread
+  struct Snapshot {
+    long sensors = 0, late = 0, out_of_order = 0, gated = 0, not_finite = 0, unknown = 0, updates = 0, failed = 0;
+    long states = 0, innovations = 0, bywire = 0, dropped_pending = 0;
+    double real_time_factor = 0.0 / 0.0, latency_p50_ms = 0.0 / 0.0, latency_p99_ms = 0.0 / 0.0;
+    std::string problem;
+  } snap;
+  std::vector<double> latencies_ms;  // since the last health report
+  dds::HealthReporter health(node, o.vehicle, "", [&] {
+    std::lock_guard lock(snapshot_mutex);
+    dds::HealthReport r;
+    r.state = snap.problem.empty() ? dds::HealthState::running : dds::HealthState::degraded;
+    r.real_time_factor = snap.real_time_factor;
+    r.counters.push_back({std::string(dds::kSensors), static_cast<std::uint64_t>(snap.sensors), static_cast<std::uint64_t>(snap.late),
+                          static_cast<std::uint64_t>(snap.not_finite + snap.gated)});
+    r.counters.push_back({"twin/sensors:late", static_cast<std::uint64_t>(snap.late), 0, 0});
+    r.counters.push_back({"twin/sensors:out_of_order", static_cast<std::uint64_t>(snap.out_of_order), 0, 0});
+    r.counters.push_back({"twin/sensors:gated", static_cast<std::uint64_t>(snap.gated), 0, 0});
+    r.counters.push_back({"twin/sensors:not_finite", static_cast<std::uint64_t>(snap.not_finite), 0, 0});
+    r.counters.push_back({"twin/sensors:dropped", static_cast<std::uint64_t>(snap.unknown + snap.dropped_pending), 0, 0});
+    r.counters.push_back({std::string(dds::kByWire), static_cast<std::uint64_t>(snap.bywire), 0, 0});
+    r.counters.push_back({std::string(kState), static_cast<std::uint64_t>(snap.states), 0, 0});
+    r.counters.push_back({std::string(kInnovation), static_cast<std::uint64_t>(snap.innovations), 0, 0});
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "updates %ld; latency p50 %.3f ms, p99 %.3f ms", snap.updates, snap.latency_p50_ms, snap.latency_p99_ms);
+    r.message = snap.problem.empty() ? buf : snap.problem + "; " + buf;
+    return r;
+  });
+  spdlog::info("observing {} with {} (domain {}, profile '{}', reorder window {} s)", o.vehicle.empty() ? "every vehicle" : o.vehicle,
+               o.observer, node.domain(), o.node.participant_profile, o.reorder_window_s);
+
+  const auto stop = [] { return dds::Shutdown::requested(); };
+  const auto wall_start = Clock::now();
+  double source_advanced = 0.0;  // s of source time the engines advanced, all vehicles
+  twin::msg::EstimatedState state_msg;
+  twin::msg::Innovation innovation_msg;
+  Clock::time_point newest_arrival = Clock::now();
+
+  const auto publish_state = [&](VehicleTwin& v, std::int64_t t_ns) {
+    const TwinEngine& e = *v.engine;
+    const observer::Filter& f = e.filter();
+    const mbs::Data& d = f.estimate();
+    const mbs::Model& m = e.model();
+    state_msg.vehicle_id(v.vehicle);
+    state_msg.header().session_id(v.session);
+    state_msg.header().sequence_number(++v.seq_state);
+    state_msg.header().source_time_ns(t_ns);
+    state_msg.model(m.name);
+    state_msg.filter(f.name());
+    auto& names = state_msg.coordinate_names();
+    if (names.size() != static_cast<std::size_t>(m.nq)) {
+      names.clear();
+      for (const auto& c : m.coords) names.push_back(c.name);
+    }
+    state_msg.q(std::vector<double>(d.q.data(), d.q.data() + m.nq));
+    state_msg.qd(std::vector<double>(d.qd.data(), d.qd.data() + m.nq));
+    // Standard deviations of the state's coordinates (the filter's P); NaN for the
+    // dependent ones (they follow the state through the constraints).
+    std::vector<double> q_std(static_cast<std::size_t>(m.nq), std::nan("")), qd_std = q_std;
+    const auto& z = f.state_coordinates();
+    const int nz = f.state_coordinate_count();
+    const Eigen::MatrixXd& P = f.covariance();
+    for (int k = 0; k < nz; ++k) {
+      q_std[static_cast<std::size_t>(z[static_cast<std::size_t>(k)])] = std::sqrt(P(k, k));
+      qd_std[static_cast<std::size_t>(z[static_cast<std::size_t>(k)])] = std::sqrt(P(nz + k, nz + k));
+    }
+    state_msg.q_std(q_std);
+    state_msg.qd_std(qd_std);
+    auto& outs = state_msg.outputs();
+    outs.clear();
+    if (v.chassis) {
+      const std::vector<double> c = v.chassis->read(d);
+      for (std::size_t k = 0; k < c.size(); ++k) outs.push_back(named(v.chassis->names()[k], c[k], std::nan(""), v.chassis->units()[k]));
+    }
+    state_msg.real_time_factor(snap.real_time_factor);
+    const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
+    state_msg.latency_ms(latency);
+    latencies_ms.push_back(latency);
+    if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++snap.states;
+  };
+
+  const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
+    const observer::Filter& f = v.engine->filter();
+    if (v.csv) v.csv->row(u.t, f, u.sensors, u.values, u.outcome);
+    // twin/innovation: one sample per reading used (the outcome lists the finite ones).
+    for (std::size_t a = 0, k = 0; a < u.sensors.size() && k < u.outcome.innovation.size(); ++a) {
+      if (!std::isfinite(u.values[a])) continue;
+      const auto& spec = v.engine->config().sensors[static_cast<std::size_t>(u.sensors[a])];
+      innovation_msg.vehicle_id(v.vehicle);
+      innovation_msg.header().session_id(v.session);
+      innovation_msg.header().sequence_number(++v.seq_innovation);
+      innovation_msg.header().source_time_ns(u.t_ns);
+      innovation_msg.sensor(spec.spec.name);
+      innovation_msg.channel_id(0);
+      const double nu = u.outcome.innovation[k], s = u.outcome.innovation_var[k];
+      innovation_msg.measured({u.values[a]});
+      innovation_msg.predicted({u.values[a] - nu});
+      innovation_msg.innovation({nu});
+      innovation_msg.innovation_std({std::sqrt(s)});
+      innovation_msg.nis(nu * nu / s);
+      innovation_msg.dof(1);
+      innovation_msg.rejected(!u.outcome.accepted[k]);
+      if (w_innovation.write(innovation_msg, u.t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++snap.innovations;
+      ++k;
+    }
+    const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
+    if (v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5) {
+      publish_state(v, u.t_ns);
+      v.last_state_ns = u.t_ns;
+    }
+  };
+
+  const auto advance = [&](VehicleTwin& v, bool flush) {
+    const double t0 = v.engine->started() ? v.engine->filter().estimate().t : 0.0;
+    v.engine->advance(flush, [&](const EngineUpdate& u) { on_update(v, u); });
+    if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
+  };
+
+  const auto refresh_snapshot = [&] {
+    std::lock_guard lock(snapshot_mutex);
+    long sensors = 0, late = 0, ooo = 0, gated = 0, nf = 0, unknown = 0, updates = 0, failed = 0, bywire = 0;
+    std::string problem;
+    for (auto& [id, v] : twins) {
+      const auto& rc = v.engine->reorder_counts();
+      const auto& ec = v.engine->counts();
+      const auto& fc = v.engine->filter().counts();
+      sensors += rc.received;
+      late += rc.late;
+      ooo += rc.out_of_order;
+      gated += fc.gated;
+      nf += fc.not_finite;
+      unknown += ec.unknown_channel;
+      updates += ec.updates;
+      failed += ec.prediction_failed + fc.failed;
+      bywire += v.bywire_samples;
+      if (!v.engine->last_problem().empty()) problem = v.vehicle + ": " + v.engine->last_problem();
+      if (!v.engine->filter().last_problem().empty()) problem = v.vehicle + ": " + v.engine->filter().last_problem();
+    }
+    snap.sensors = sensors, snap.late = late, snap.out_of_order = ooo, snap.gated = gated, snap.not_finite = nf;
+    snap.unknown = unknown, snap.updates = updates, snap.failed = failed, snap.bywire = bywire;
+    snap.problem = problem;
+    const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
+    snap.real_time_factor = wall > 0.0 ? source_advanced / wall : 0.0 / 0.0;
+    if (!latencies_ms.empty()) {
+      std::sort(latencies_ms.begin(), latencies_ms.end());
+      snap.latency_p50_ms = latencies_ms[latencies_ms.size() / 2];
+      snap.latency_p99_ms = latencies_ms[std::min(latencies_ms.size() - 1, latencies_ms.size() * 99 / 100)];
+      if (latencies_ms.size() > 100000) latencies_ms.clear();
+    }
+  };
+
+  const auto end_session = [&](VehicleTwin& v, const std::string& why) {
+    if (v.ended) return;
+    advance(v, /*flush=*/true);
+    v.ended = true;
+    const auto& ec = v.engine->counts();
+    const auto& rc = v.engine->reorder_counts();
+    spdlog::info("session '{}' of vehicle '{}' ended ({}): {} updates, {} readings applied, {} late, {} out of order, {} gated",
+                 v.session, v.vehicle, why, ec.updates, ec.applied, rc.late, rc.out_of_order, v.engine->filter().counts().gated);
+  };
+
+  // Resolves a vehicle's catalog into a new engine (a new session ends the old one).
+  twin::msg::Catalog catalog_msg;
+  const auto on_catalog = [&](const twin::msg::Catalog& c) -> bool {
+    const std::string vehicle(c.vehicle_id()), session(c.header().session_id());
+    if (!o.vehicle.empty() && vehicle != o.vehicle) return false;
+    auto it = twins.find(vehicle);
+    if (it != twins.end() && it->second.session == session) return false;  // (the latched one again)
+    if (it != twins.end()) end_session(it->second, "a new session began");
+    VehicleTwin v;
+    v.vehicle = vehicle;
+    v.session = session;
+    v.engine = std::make_unique<TwinEngine>(model, cfg, eo);
+    std::map<std::uint32_t, std::string> names;
+    for (const auto& ch : c.channels()) names[ch.channel_id()] = ch.name();
+    v.engine->set_channels(names, session);
+    // Inputs sent as by-wire commands: the channel of each input carries a role.
+    for (std::size_t i = 0; i < model->inputs.size(); ++i) {
+      std::string want = "bywire." + model->inputs[i].name;
+      for (const auto& ic : cfg.inputs)
+        if (ic.input == model->inputs[i].name) want = ic.channel;
+      for (const auto& ch : c.channels())
+        if (std::string(ch.name()) == want && ch.bywire_role().size() > 0)
+          for (const Role& r : kRoles)
+            if (ch.bywire_role() == r.name) v.bywire.push_back({&r, static_cast<int>(i)});
+    }
+    if (!cfg.chassis.empty()) v.chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
+    if (!o.out.empty()) v.csv = std::make_unique<EstimateCsv>(o.out, v.engine->filter(), cfg, v.chassis.get());
+    spdlog::info("vehicle '{}', session '{}': {} channels, filter {}", vehicle, session, names.size(), v.engine->filter().name());
+    twins[vehicle] = std::move(v);
+    return true;
+  };
+  const auto on_batch = [&](VehicleTwin& v, const twin::msg::SensorBatch& b) {
+    const auto& times = b.sample_times_ns();
+    const auto& values = b.values();
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      const std::int64_t t = !times.empty() ? times[k]
+                                            : b.first_time_ns() + (static_cast<std::int64_t>(k) * b.sample_period_ps() + 500) / 1000;
+      v.engine->add(b.channel_id(), t, values[k]);
+    }
+    v.last_data = Clock::now();
+  };
+
+  twin::msg::SensorBatch batch_msg;
+  twin::msg::ByWireCommand bywire_msg;
+  twin::msg::Health health_msg;
+  dds::RawSample raw;
+  int status = 0;
+  const auto take_data = [&]() -> std::size_t {
+    std::size_t n = dds::drain<twin::msg::CatalogPubSubType>(r_catalog, raw, catalog_msg, [&](const twin::msg::Catalog& c) {
+      if (!on_catalog(c)) return;
+      auto p = pending.find(std::string(c.vehicle_id()));
+      if (p == pending.end()) return;
+      for (const auto& b : p->second)
+        if (std::string(b.header().session_id()) == std::string(c.header().session_id())) on_batch(twins[p->first], b);
+      pending.erase(p);
+    });
+    n += dds::drain<twin::msg::SensorBatchPubSubType>(r_sensors, raw, batch_msg, [&](const twin::msg::SensorBatch& b) {
+      newest_arrival = Clock::now();
+      const std::string vehicle(b.vehicle_id());
+      if (!o.vehicle.empty() && vehicle != o.vehicle) return;
+      auto it = twins.find(vehicle);
+      if (it == twins.end() || it->second.session != std::string(b.header().session_id())) {
+        auto& q = pending[vehicle];
+        if (q.size() < kPendingBatches) q.push_back(b);
+        else ++snap.dropped_pending;
+        return;
+      }
+      on_batch(it->second, b);
+    });
+    n += dds::drain<twin::msg::ByWireCommandPubSubType>(r_bywire, raw, bywire_msg, [&](const twin::msg::ByWireCommand& c) {
+      auto it = twins.find(std::string(c.vehicle_id()));
+      if (it == twins.end()) return;
+      VehicleTwin& v = it->second;
+      for (const auto& [role, input] : v.bywire)
+        if (c.present() & role->bit) v.engine->add_input(input, c.header().source_time_ns(), (c.*(role->field))());
+      ++v.bywire_samples;
+      v.last_data = Clock::now();
+    });
+    return n;
+  };
+  std::vector<std::string> ended;  // vehicles whose producer reported the end ("": all)
+  const auto take_health = [&] {
+    dds::drain<twin::msg::HealthPubSubType>(r_health, raw, health_msg, [&](const twin::msg::Health& h) {
+      if (std::string(h.service()).rfind("twin-ingest", 0) != 0) return;
+      if (h.status() == twin::msg::HEALTH_FINISHED || h.status() == twin::msg::HEALTH_FAILED) ended.push_back(std::string(h.vehicle_id()));
+    });
+  };
+
+  try {
+    while (!stop()) {
+      take_health();
+      const std::size_t n = take_data();
+      for (auto& [id, v] : twins)
+        if (!v.ended) advance(v, false);
+      if (!ended.empty()) {
+        take_data();
+        for (const auto& e : ended)
+          for (auto& [id, v] : twins)
+            if (e.empty() || e == id) end_session(v, "the producer finished");
+        ended.clear();
+      }
+      if (o.idle_timeout_s > 0)
+        for (auto& [id, v] : twins)
+          if (!v.ended && std::chrono::duration<double>(Clock::now() - v.last_data).count() > o.idle_timeout_s)
+            end_session(v, "idle timeout");
+      refresh_snapshot();
+      bool all_ended = !twins.empty();
+      for (const auto& [id, v] : twins) all_ended = all_ended && v.ended;
+      if (o.exit_on_end && all_ended) break;
+      if (o.duration_s > 0 && std::chrono::duration<double>(Clock::now() - wall_start).count() >= o.duration_s) break;
+      if (n == 0) dds::Shutdown::wait_for(std::chrono::milliseconds(1));
+    }
+    for (auto& [id, v] : twins) end_session(v, stop() ? "stopped" : "duration reached");
+    refresh_snapshot();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    status = 1;
+  }
+  for (auto* w : {w_state.get(), w_innovation.get()}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  health.finish(status ? dds::HealthState::failed : dds::HealthState::finished, status ? "failed" : "observer stopped");
+  return status;
+}
+
+}  // namespace twin::services
