@@ -7,6 +7,7 @@
 // on twin/health (it does so once every reader acknowledged its samples: one more pass
 // over the readers takes the last of them), when a new session of the vehicle begins,
 // after --idle-timeout, or on a signal; its engine then applies everything it holds.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -111,7 +112,11 @@ int run_observer_service(const ObserverServiceOptions& o) {
     double real_time_factor = 0.0 / 0.0, latency_p50_ms = 0.0 / 0.0, latency_p99_ms = 0.0 / 0.0;
     std::string problem;
   } snap;
-  std::vector<double> latencies_ms;  // since the last health report
+  // Published and dropped counts, and the latencies since the last percentiles: the main
+  // thread's own (refresh_snapshot copies them into snap under the lock).
+  long published_states = 0, published_innovations = 0, dropped_pending = 0;
+  std::vector<double> latencies_ms;
+  Clock::time_point percentiles_at = Clock::now();
   dds::HealthReporter health(node, o.vehicle, "", [&] {
     std::lock_guard lock(snapshot_mutex);
     dds::HealthReport r;
@@ -182,7 +187,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
     state_msg.latency_ms(latency);
     latencies_ms.push_back(latency);
-    if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++snap.states;
+    if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_states;
   };
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
@@ -206,7 +211,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
       innovation_msg.nis(nu * nu / s);
       innovation_msg.dof(1);
       innovation_msg.rejected(!u.outcome.accepted[k]);
-      if (w_innovation.write(innovation_msg, u.t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++snap.innovations;
+      if (w_innovation.write(innovation_msg, u.t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_innovations;
       ++k;
     }
     const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
@@ -222,7 +227,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
   };
 
-  const auto refresh_snapshot = [&] {
+  const auto refresh_snapshot = [&](bool final) {
     std::lock_guard lock(snapshot_mutex);
     long sensors = 0, late = 0, ooo = 0, gated = 0, nf = 0, unknown = 0, updates = 0, failed = 0, bywire = 0;
     std::string problem;
@@ -247,11 +252,14 @@ int run_observer_service(const ObserverServiceOptions& o) {
     snap.problem = problem;
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     snap.real_time_factor = wall > 0.0 ? source_advanced / wall : 0.0 / 0.0;
-    if (!latencies_ms.empty()) {
+    snap.states = published_states, snap.innovations = published_innovations, snap.dropped_pending = dropped_pending;
+    // Latency percentiles over the last second of wall time (at the end: what is left).
+    if (!latencies_ms.empty() && (final || Clock::now() - percentiles_at >= std::chrono::seconds(1))) {
       std::sort(latencies_ms.begin(), latencies_ms.end());
       snap.latency_p50_ms = latencies_ms[latencies_ms.size() / 2];
       snap.latency_p99_ms = latencies_ms[std::min(latencies_ms.size() - 1, latencies_ms.size() * 99 / 100)];
-      if (latencies_ms.size() > 100000) latencies_ms.clear();
+      latencies_ms.clear();
+      percentiles_at = Clock::now();
     }
   };
 
@@ -329,7 +337,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
       if (it == twins.end() || it->second.session != std::string(b.header().session_id())) {
         auto& q = pending[vehicle];
         if (q.size() < kPendingBatches) q.push_back(b);
-        else ++snap.dropped_pending;
+        else ++dropped_pending;
         return;
       }
       on_batch(it->second, b);
@@ -370,7 +378,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
         for (auto& [id, v] : twins)
           if (!v.ended && std::chrono::duration<double>(Clock::now() - v.last_data).count() > o.idle_timeout_s)
             end_session(v, "idle timeout");
-      refresh_snapshot();
+      refresh_snapshot(false);
       bool all_ended = !twins.empty();
       for (const auto& [id, v] : twins) all_ended = all_ended && v.ended;
       if (o.exit_on_end && all_ended) break;
@@ -378,7 +386,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
       if (n == 0) dds::Shutdown::wait_for(std::chrono::milliseconds(1));
     }
     for (auto& [id, v] : twins) end_session(v, stop() ? "stopped" : "duration reached");
-    refresh_snapshot();
+    refresh_snapshot(true);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     status = 1;
