@@ -289,15 +289,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
     for (const auto& ch : c.channels()) names[ch.channel_id()] = ch.name();
     v.engine->set_channels(names, session);
     // Inputs sent as by-wire commands: the channel of each input carries a role.
-    for (std::size_t i = 0; i < model->inputs.size(); ++i) {
-      std::string want = "bywire." + model->inputs[i].name;
-      for (const auto& ic : cfg.inputs)
-        if (ic.input == model->inputs[i].name) want = ic.channel;
+    const std::vector<std::string> inputs = observer::input_channels(cfg, *model);
+    for (std::size_t i = 0; i < inputs.size(); ++i)
       for (const auto& ch : c.channels())
-        if (std::string(ch.name()) == want && ch.bywire_role().size() > 0)
+        if (std::string(ch.name()) == inputs[i] && ch.bywire_role().size() > 0)
           for (const Role& r : kRoles)
             if (ch.bywire_role() == r.name) v.bywire.push_back({&r, static_cast<int>(i)});
-    }
     if (!cfg.chassis.empty()) v.chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
     if (!o.out.empty()) v.csv = std::make_unique<EstimateCsv>(o.out, v.engine->filter(), cfg, v.chassis.get());
     spdlog::info("vehicle '{}', session '{}': {} channels, filter {}", vehicle, session, names.size(), v.engine->filter().name());

@@ -38,11 +38,9 @@ void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names,
     sensor_of_[find(cfg_.sensors[k].channel, "sensor '" + cfg_.sensors[k].spec.name + "'")] = static_cast<int>(k);
   // Model inputs <- channels (the observer file's, else bywire.<input>), when the session
   // sends them as channels; a session that sends by-wire commands instead feeds add_input.
-  for (std::size_t i = 0; i < model_->inputs.size(); ++i) {
-    std::string ch = "bywire." + model_->inputs[i].name;
-    for (const auto& ic : cfg_.inputs)
-      if (ic.input == model_->inputs[i].name) ch = ic.channel;
-    const auto it = id.find(ch);
+  const std::vector<std::string> inputs = observer::input_channels(cfg_, *model_);
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const auto it = id.find(inputs[i]);
     if (it != id.end()) input_of_[it->second] = static_cast<int>(i);
   }
 }

@@ -76,18 +76,6 @@ std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, con
   return std::make_shared<const mbs::Model>(models::load_model(path, all));
 }
 
-// The session channel of each model input: the observer file's, else bywire.<input>.
-std::vector<std::string> input_channels(const mbs::Model& m, const observer::ObserverConfig& cfg) {
-  std::vector<std::string> out;
-  for (const auto& in : m.inputs) {
-    std::string ch = "bywire." + in.name;
-    for (const auto& ic : cfg.inputs)
-      if (ic.input == in.name) ch = ic.channel;
-    out.push_back(ch);
-  }
-  return out;
-}
-
 // The manifest quantity of a value in `unit` ("rad" -> angle, "bar" -> pressure, "1" ->
 // dimensionless); the SI factor and offset of the unit (value_SI = factor v + offset).
 struct UnitOfInput {
@@ -123,7 +111,7 @@ int run_observer_session(const SessionOptions& o) {
   if (!cfg.chassis.empty()) chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
   const observer::TruthRun tr = observer::simulate_truth(model, specs, observer::filter_options(cfg, *model).integrator, dt, o.duration, o.every, o.seed, pn, input_fn);
   fs::create_directories(o.out);
-  const std::vector<std::string> in_channels = input_channels(*model, cfg);
+  const std::vector<std::string> in_channels = observer::input_channels(cfg, *model);
   if (!inputs.empty()) {
     // The by-wire commands as a vehicle sends them, at 100 Hz (and at each row of the inputs
     // file, so that they interpolate to the truth's inputs exactly), over the session: a
@@ -307,7 +295,7 @@ int run_estimate(const EstimateOptions& o) {
       throw std::invalid_argument(cfg.source + ": input '" + ic.input + "' is not an input of " + model->where());
   std::map<std::uint32_t, int> input_of;  // channel -> model input
   {
-    const std::vector<std::string> chans = input_channels(*model, cfg);
+    const std::vector<std::string> chans = observer::input_channels(cfg, *model);
     for (size_t i = 0; i < chans.size(); ++i)
       input_of[find_channel(chans[i], "model input '" + model->inputs[i].name + "'")] = static_cast<int>(i);
   }

@@ -251,6 +251,17 @@ std::vector<std::string> model_overrides(const ObserverConfig& c) {
   return out;
 }
 
+std::vector<std::string> input_channels(const ObserverConfig& c, const mbs::Model& m) {
+  std::vector<std::string> out;
+  for (const auto& in : m.inputs) {
+    std::string ch = "bywire." + in.name;
+    for (const auto& ic : c.inputs)
+      if (ic.input == in.name) ch = ic.channel;
+    out.push_back(ch);
+  }
+  return out;
+}
+
 std::vector<SensorSpec> sensor_specs(const ObserverConfig& c) {
   std::vector<SensorSpec> out;
   for (const auto& s : c.sensors) out.push_back(s.spec);

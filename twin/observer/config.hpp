@@ -75,6 +75,9 @@ FilterOptions filter_options(const ObserverConfig& c, const mbs::Model& m);
 std::vector<std::string> model_overrides(const ObserverConfig& c);
 // The sensor specs of the file, in its order.
 std::vector<SensorSpec> sensor_specs(const ObserverConfig& c);
+// The session channel of each model input, in the model's order: the file's (inputs:),
+// else bywire.<input>.
+std::vector<std::string> input_channels(const ObserverConfig& c, const mbs::Model& m);
 
 ObserverConfig load_observer_config(const std::string& path);
 ObserverConfig parse_observer_config(const std::string& yaml_text, const std::string& source_name);
