@@ -55,7 +55,13 @@ PY
 
 "$TWIN_BIN/twinctl" mcap info --json "$out/twin.mcap" > "$out/info.json" || fail "mcap info exited $?"
 rows=$(( $(wc -l < "$out/live.csv") - 1 ))
-expect_eq "twin/state messages (one per update)" "$(jq -r '.topics["twin/state"].messages' "$out/info.json")" "$rows"
+used=$(python3 -c "import csv, sys; print(sum(int(r['used']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/live.csv")
+n_state=$(jq -r '.topics["twin/state"].messages' "$out/info.json")
 n_innov=$(jq -r '.topics["twin/innovation"].messages' "$out/info.json")
-below "innovations against updates" "$rows" "$n_innov"
-echo "twin/state $rows, twin/innovation $n_innov"
+echo "updates $rows, readings used $used; recorded twin/state $n_state, twin/innovation $n_innov"
+# twin/innovation is a stream (reliable, every sample): one per reading used. twin/state
+# keeps the last 16 per reader: a recorder that falls behind on a loaded host loses older
+# states by the profile's design (CI, 2026-12-17: 8 of 1500), never more than it was sent.
+expect_eq "twin/innovation messages (one per reading used)" "$n_innov" "$used"
+[ "$n_state" -le "$rows" ] || fail "more states recorded ($n_state) than updates ($rows)"
+below "states recorded against 90 % of the updates" "$(( rows * 9 / 10 ))" "$((n_state + 1))"
