@@ -31,7 +31,7 @@ void EstimateCsv::header(const observer::Filter& f) {
   header_ = true;
 }
 
-void EstimateCsv::row(double t, const observer::Filter& f, const std::vector<int>& sensors, const std::vector<double>& values,
+void EstimateCsv::row(double t, const observer::Filter& f, const std::vector<observer::Measurement>& readings,
                       const observer::UpdateOutcome& u) {
   if (!header_) header(f);
   char buf[64];
@@ -60,10 +60,10 @@ void EstimateCsv::row(double t, const observer::Filter& f, const std::vector<int
     }
   // (The outcome lists the finite readings only, in order.)
   std::vector<double> innov(sensors_, std::nan("")), innov_std(sensors_, std::nan(""));
-  for (size_t a = 0, used = 0; a < sensors.size() && used < u.innovation.size(); ++a) {
-    if (!std::isfinite(values[a])) continue;
-    innov[static_cast<size_t>(sensors[a])] = u.innovation[used];
-    innov_std[static_cast<size_t>(sensors[a])] = std::sqrt(u.innovation_var[used]);
+  for (size_t a = 0, used = 0; a < readings.size() && used < u.innovation.size(); ++a) {
+    if (!std::isfinite(readings[a].value)) continue;
+    innov[static_cast<size_t>(readings[a].sensor)] = u.innovation[used];
+    innov_std[static_cast<size_t>(readings[a].sensor)] = std::sqrt(u.innovation_var[used]);
     ++used;
   }
   for (size_t a = 0; a < sensors_; ++a) {

@@ -19,9 +19,8 @@ class EstimateCsv {
   // Throws std::runtime_error when the file cannot be written.
   EstimateCsv(const std::string& path, const observer::Filter& f, const observer::ObserverConfig& cfg,
               const observer::ChassisStates* chassis);
-  // sensors[a], values[a]: the update's readings (NaN ones were not used, as the filter skips them).
-  void row(double t, const observer::Filter& f, const std::vector<int>& sensors, const std::vector<double>& values,
-           const observer::UpdateOutcome& u);
+  // readings: the update's (NaN ones were not used, as the filter skips them).
+  void row(double t, const observer::Filter& f, const std::vector<observer::Measurement>& readings, const observer::UpdateOutcome& u);
 
  private:
   void header(const observer::Filter& f);

@@ -13,14 +13,19 @@ InputHold parse_input_hold(const std::string& s) {
   throw std::invalid_argument("input hold '" + s + "': expected held or linear");
 }
 
+InputUnit input_unit(const mbs::InputInfo& in, const mbs::Model& m) {
+  const std::string unit = in.unit.empty() ? "1" : in.unit;
+  const auto u = ingest::find_unit(unit);
+  if (!u) throw std::invalid_argument(m.where() + ": input '" + in.name + "' has unit '" + unit + "', which sessions do not know");
+  return {std::string(u->dimension), u->factor, u->offset};
+}
+
 LiveInputs::LiveInputs(const mbs::Model& m, InputHold hold) : hold_(hold) {
   for (const auto& in : m.inputs) {
-    const std::string unit = in.unit.empty() ? "1" : in.unit;
-    const auto u = ingest::find_unit(unit);
-    if (!u) throw std::invalid_argument(m.where() + ": input '" + in.name + "' has unit '" + unit + "', which sessions do not know");
+    const InputUnit u = input_unit(in, m);
     Input i;
-    i.factor = u->factor;
-    i.offset = u->offset;
+    i.factor = u.factor;
+    i.offset = u.offset;
     inputs_.push_back(std::move(i));
   }
 }

@@ -13,6 +13,15 @@
 
 namespace twin::services {
 
+// The manifest quantity of a model input's unit ("rad" -> angle, "bar" -> pressure, "1"
+// -> dimensionless) and its SI factor and offset (value_SI = factor v + offset). Throws
+// std::invalid_argument when sessions do not know the unit.
+struct InputUnit {
+  std::string quantity;
+  double factor = 1.0, offset = 0.0;
+};
+InputUnit input_unit(const mbs::InputInfo& in, const mbs::Model& m);
+
 enum class InputHold { held, linear };
 InputHold parse_input_hold(const std::string& s);  // "held" | "linear"; throws otherwise
 

@@ -28,7 +28,6 @@
 #include "services/observer/estimate_csv.hpp"
 #include "services/observer/observer_service.hpp"
 #include "services/observer/twin_engine.hpp"
-#include "twin/models/model_file.hpp"
 #include "twin/observer/chassis_states.hpp"
 
 namespace twin::services {
@@ -82,9 +81,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
   EngineOptions eo;
   try {
     cfg = observer::load_observer_config(o.observer);
-    std::vector<std::string> all = observer::model_overrides(cfg);
-    all.insert(all.end(), o.overrides.begin(), o.overrides.end());
-    model = std::make_shared<const mbs::Model>(models::load_model(o.model, all));
+    model = load_filter_model(o.model, o.overrides, cfg);
     eo.reorder_window_s = o.reorder_window_s;
     eo.inputs = parse_input_hold(o.inputs);
     eo.filter = o.filter;
@@ -192,11 +189,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     const observer::Filter& f = v.engine->filter();
-    if (v.csv) v.csv->row(u.t, f, u.sensors, u.values, u.outcome);
+    if (v.csv) v.csv->row(u.t, f, u.readings, u.outcome);
     // twin/innovation: one sample per reading used (the outcome lists the finite ones).
-    for (std::size_t a = 0, k = 0; a < u.sensors.size() && k < u.outcome.innovation.size(); ++a) {
-      if (!std::isfinite(u.values[a])) continue;
-      const auto& spec = v.engine->config().sensors[static_cast<std::size_t>(u.sensors[a])];
+    for (std::size_t a = 0, k = 0; a < u.readings.size() && k < u.outcome.innovation.size(); ++a) {
+      const observer::Measurement& r = u.readings[a];
+      if (!std::isfinite(r.value)) continue;
+      const auto& spec = v.engine->config().sensors[static_cast<std::size_t>(r.sensor)];
       innovation_msg.vehicle_id(v.vehicle);
       innovation_msg.header().session_id(v.session);
       innovation_msg.header().sequence_number(++v.seq_innovation);
@@ -204,8 +202,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
       innovation_msg.sensor(spec.spec.name);
       innovation_msg.channel_id(0);
       const double nu = u.outcome.innovation[k], s = u.outcome.innovation_var[k];
-      innovation_msg.measured({u.values[a]});
-      innovation_msg.predicted({u.values[a] - nu});
+      innovation_msg.measured({r.value});
+      innovation_msg.predicted({r.value - nu});
       innovation_msg.innovation({nu});
       innovation_msg.innovation_std({std::sqrt(s)});
       innovation_msg.nis(nu * nu / s);

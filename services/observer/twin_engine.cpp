@@ -3,7 +3,16 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "twin/models/model_file.hpp"
+
 namespace twin::services {
+
+std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
+                                                     const observer::ObserverConfig& cfg) {
+  std::vector<std::string> all = observer::model_overrides(cfg);
+  all.insert(all.end(), overrides.begin(), overrides.end());
+  return std::make_shared<const mbs::Model>(models::load_model(path, all));
+}
 
 TwinEngine::TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::ObserverConfig& cfg, const EngineOptions& o)
     : model_(std::move(model)),
@@ -81,15 +90,9 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
     const std::int64_t t_ns = ready_[i].t_ns;
     update_.t_ns = t_ns;
     update_.t = 1e-9 * static_cast<double>(t_ns - origin_ns_);
-    update_.sensors.clear();
-    update_.values.clear();
-    std::vector<observer::Measurement> ms;
-    for (; i < ready_.size() && ready_[i].t_ns == t_ns; ++i) {
-      const int s = sensor_of_.at(ready_[i].channel);
-      ms.push_back({s, update_.t, ready_[i].value});
-      update_.sensors.push_back(s);
-      update_.values.push_back(ready_[i].value);
-    }
+    update_.readings.clear();
+    for (; i < ready_.size() && ready_[i].t_ns == t_ns; ++i)
+      update_.readings.push_back({sensor_of_.at(ready_[i].channel), update_.t, ready_[i].value});
     if (update_.t < filter_->estimate().t) continue;  // (before the model's start)
     try {
       filter_->predict_to(update_.t);
@@ -98,8 +101,8 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
       problem_ = e.what();
       continue;
     }
-    update_.outcome = filter_->correct(ms);
-    counts_.applied += static_cast<long>(ms.size());
+    update_.outcome = filter_->correct(update_.readings);
+    counts_.applied += static_cast<long>(update_.readings.size());
     ++counts_.updates;
     ++updates;
     if (on_update) on_update(update_);

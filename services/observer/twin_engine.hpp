@@ -21,6 +21,11 @@
 
 namespace twin::services {
 
+// The filter's model: the model file with the observer file's changes (model_changes,
+// filter.independent), then the caller's --set overrides.
+std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
+                                                     const observer::ObserverConfig& cfg);
+
 struct EngineOptions {
   double reorder_window_s = 0.05;  // a sample waits for samples this much newer
   InputHold inputs = InputHold::linear;
@@ -31,8 +36,7 @@ struct EngineOptions {
 struct EngineUpdate {
   std::int64_t t_ns = 0;
   double t = 0.0;                 // s on the session's clock
-  std::vector<int> sensors;       // sensor index (the observer file's order) of each reading
-  std::vector<double> values;
+  std::vector<observer::Measurement> readings;  // sensor index (the observer file's order), value
   observer::UpdateOutcome outcome;  // innovations of the finite readings, in order
 };
 

@@ -17,6 +17,7 @@
 #include "ingest/manifest.hpp"
 #include "ingest/session.hpp"
 #include "services/observer/estimate_csv.hpp"
+#include "services/observer/twin_engine.hpp"
 #include "services/twinctl/command_output.hpp"
 #include "ingest/units.hpp"
 #include "twin/models/input_table.hpp"
@@ -65,28 +66,6 @@ std::string quantity_of_coordinate(const mbs::Model& m, int c, bool rate) {
   const bool angle = m.coords[static_cast<size_t>(c)].kind == mbs::CoordinateKind::angle;
   if (rate) return angle ? "angular_velocity" : "velocity";
   return angle ? "angle" : "position";
-}
-
-// The model with the observer file's choice of independent coordinates (filter.independent),
-// which the user's --set may still override.
-std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
-                                                     const observer::ObserverConfig& cfg) {
-  std::vector<std::string> all = observer::model_overrides(cfg);
-  all.insert(all.end(), overrides.begin(), overrides.end());
-  return std::make_shared<const mbs::Model>(models::load_model(path, all));
-}
-
-// The manifest quantity of a value in `unit` ("rad" -> angle, "bar" -> pressure, "1" ->
-// dimensionless); the SI factor and offset of the unit (value_SI = factor v + offset).
-struct UnitOfInput {
-  std::string quantity;
-  double factor = 1.0, offset = 0.0;
-};
-UnitOfInput unit_of_input(const mbs::InputInfo& in, const mbs::Model& m) {
-  const std::string unit = in.unit.empty() ? "1" : in.unit;
-  const auto u = ingest::find_unit(unit);
-  if (!u) throw std::invalid_argument(m.where() + ": input '" + in.name + "' has unit '" + unit + "', which sessions do not know");
-  return {std::string(u->dimension), u->factor, u->offset};
 }
 
 // twinctl observer-session
@@ -252,7 +231,7 @@ int run_observer_session(const SessionOptions& o) {
       f << "  - name: bywire\n    type: csv\n    path: bywire.csv\n    time: {column: t}\n    channels:\n";
       for (size_t i = 0; i < in_channels.size(); ++i) {
         const auto& info = model->inputs[i];
-        f << "      - {name: " << in_channels[i] << ", column: " << in_channels[i] << ", quantity: " << unit_of_input(info, *model).quantity
+        f << "      - {name: " << in_channels[i] << ", column: " << in_channels[i] << ", quantity: " << input_unit(info, *model).quantity
           << ", unit: \"" << (info.unit.empty() ? "1" : info.unit) << "\", note: \"the by-wire command of input " << info.name << "\"}\n";
       }
     }
@@ -373,7 +352,7 @@ int run_estimate(const EstimateOptions& o) {
     for (std::int64_t g : grid) t.push_back(1e-9 * static_cast<double>(g - origin));
     std::vector<std::vector<double>> values(model->inputs.size());
     for (size_t i = 0; i < input_samples.size(); ++i) {
-      const UnitOfInput u = unit_of_input(model->inputs[i], *model);
+      const InputUnit u = input_unit(model->inputs[i], *model);
       const auto& m = input_samples[i];
       for (std::int64_t g : grid) {
         auto hi = m.lower_bound(g);
@@ -469,10 +448,7 @@ int run_estimate(const EstimateOptions& o) {
     filter_seconds += std::chrono::duration<double>(filter_end - correct_start).count();
     nis_sum += u.nis;
     nis_dof += u.used;
-    std::vector<int> sensors;
-    std::vector<double> values;
-    for (const auto& m : ms) sensors.push_back(m.sensor), values.push_back(m.value);
-    csv.row(t, *filter, sensors, values, u);
+    csv.row(t, *filter, ms, u);
     const auto& e = filter->estimate();
     if (chassis) {
       const std::vector<double> est = chassis->read(e), open_loop = chassis->read(od);
