@@ -39,23 +39,11 @@ constexpr std::string_view kState = "twin/state", kInnovation = "twin/innovation
 // Batches of a vehicle whose catalog has not come yet are kept, up to this many.
 constexpr std::size_t kPendingBatches = 100000;
 
-// The ByWireCommand field of a catalog role, and its `present` bit (bywire.idl).
-struct Role {
-  const char* name;
-  std::uint32_t bit;
-  double (twin::msg::ByWireCommand::*field)() const;
-};
-const Role kRoles[] = {{"steering_angle", 1, &twin::msg::ByWireCommand::steering_angle_rad},
-                       {"throttle", 2, &twin::msg::ByWireCommand::throttle},
-                       {"brake_pressure", 4, &twin::msg::ByWireCommand::brake_pressure_pa},
-                       {"speed_command", 8, &twin::msg::ByWireCommand::speed_command_mps}};
-
 struct VehicleTwin {
   std::string vehicle, session;
   std::unique_ptr<TwinEngine> engine;
   std::unique_ptr<observer::ChassisStates> chassis;
   std::unique_ptr<EstimateCsv> csv;
-  std::vector<std::pair<const Role*, int>> bywire;  // role -> model input
   std::uint64_t seq_state = 0, seq_innovation = 0;
   std::int64_t last_state_ns = INT64_MIN;
   Clock::time_point last_data = Clock::now();
@@ -283,16 +271,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
     v.vehicle = vehicle;
     v.session = session;
     v.engine = std::make_unique<TwinEngine>(model, cfg, eo);
-    std::map<std::uint32_t, std::string> names;
-    for (const auto& ch : c.channels()) names[ch.channel_id()] = ch.name();
-    v.engine->set_channels(names, session);
-    // Inputs sent as by-wire commands: the channel of each input carries a role.
-    const std::vector<std::string> inputs = observer::input_channels(cfg, *model);
-    for (std::size_t i = 0; i < inputs.size(); ++i)
-      for (const auto& ch : c.channels())
-        if (std::string(ch.name()) == inputs[i] && ch.bywire_role().size() > 0)
-          for (const Role& r : kRoles)
-            if (ch.bywire_role() == r.name) v.bywire.push_back({&r, static_cast<int>(i)});
+    std::map<std::uint32_t, std::string> names, roles;
+    for (const auto& ch : c.channels()) {
+      names[ch.channel_id()] = ch.name();
+      if (ch.bywire_role().size() > 0) roles[ch.channel_id()] = ch.bywire_role();
+    }
+    v.engine->set_channels(names, session, roles);
     if (!cfg.chassis.empty()) v.chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
     if (!o.out.empty()) v.csv = std::make_unique<EstimateCsv>(o.out, v.engine->filter(), cfg, v.chassis.get());
     spdlog::info("vehicle '{}', session '{}': {} channels, filter {}", vehicle, session, names.size(), v.engine->filter().name());
@@ -341,8 +325,14 @@ int run_observer_service(const ObserverServiceOptions& o) {
       auto it = twins.find(std::string(c.vehicle_id()));
       if (it == twins.end()) return;
       VehicleTwin& v = it->second;
-      for (const auto& [role, input] : v.bywire)
-        if (c.present() & role->bit) v.engine->add_input(input, c.header().source_time_ns(), (c.*(role->field))());
+      ingest::ByWireSample s;
+      s.time_ns = c.header().source_time_ns();
+      s.present = c.present();
+      s.steering_angle_rad = c.steering_angle_rad();
+      s.throttle = c.throttle();
+      s.brake_pressure_pa = c.brake_pressure_pa();
+      s.speed_command_mps = c.speed_command_mps();
+      v.engine->add_bywire(s);
       ++v.bywire_samples;
       v.last_data = Clock::now();
     });

@@ -1,5 +1,6 @@
 #include "services/observer/twin_engine.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -26,11 +27,26 @@ TwinEngine::TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::
       throw std::invalid_argument(cfg_.source + ": input '" + ic.input + "' is not an input of " + model_->where());
   observer::FilterOptions fo = observer::filter_options(cfg_, *model_);
   if (!model_->inputs.empty()) fo.inputs = [this](double t, mbs::Data& d) { inputs_.evaluate(t, d); };
+  fo.force_estimation = fo.force_estimation || o.force_estimation;
   const observer::FilterKind kind = o.filter.empty() ? cfg_.kind : observer::parse_filter_kind(o.filter);
   filter_ = observer::make_filter(kind, model_, observer::sensor_specs(cfg_), fo);
 }
 
-void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session) {
+namespace {
+
+// The ByWireCommand field bit of a catalog role (ingest/session.hpp, bywire.idl).
+std::uint32_t role_bit(const std::string& role) {
+  if (role == "steering_angle") return ingest::kSteering;
+  if (role == "throttle") return ingest::kThrottle;
+  if (role == "brake_pressure") return ingest::kBrake;
+  if (role == "speed_command") return ingest::kSpeed;
+  return 0;
+}
+
+}  // namespace
+
+void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session,
+                              const std::map<std::uint32_t, std::string>& bywire_roles) {
   std::map<std::string, std::uint32_t> id;
   for (const auto& [i, n] : names) id[n] = i;
   auto find = [&](const std::string& name, const std::string& who) {
@@ -43,15 +59,34 @@ void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names,
   };
   sensor_of_.clear();
   input_of_.clear();
+  role_input_.clear();
   for (std::size_t k = 0; k < cfg_.sensors.size(); ++k)
     sensor_of_[find(cfg_.sensors[k].channel, "sensor '" + cfg_.sensors[k].spec.name + "'")] = static_cast<int>(k);
-  // Model inputs <- channels (the observer file's, else bywire.<input>), when the session
-  // sends them as channels; a session that sends by-wire commands instead feeds add_input.
+  // Model inputs <- channels (the observer file's, else bywire.<input>): samples of the
+  // channel, or the by-wire command's field when the channel carries a role.
   const std::vector<std::string> inputs = observer::input_channels(cfg_, *model_);
   for (std::size_t i = 0; i < inputs.size(); ++i) {
-    const auto it = id.find(inputs[i]);
-    if (it != id.end()) input_of_[it->second] = static_cast<int>(i);
+    const std::uint32_t c = find(inputs[i], "model input '" + model_->inputs[i].name + "'");
+    const auto role = bywire_roles.find(c);
+    if (role != bywire_roles.end() && role_bit(role->second) != 0)
+      role_input_.push_back({role_bit(role->second), static_cast<int>(i)});
+    else
+      input_of_[c] = static_cast<int>(i);
   }
+}
+
+void TwinEngine::add_bywire(const ingest::ByWireSample& c) {
+  bool used = false;
+  for (const auto& [bit, input] : role_input_) {
+    if (!(c.present & bit)) continue;
+    const double v = bit == ingest::kSteering ? c.steering_angle_rad
+                     : bit == ingest::kThrottle ? c.throttle
+                     : bit == ingest::kBrake    ? c.brake_pressure_pa
+                                                : c.speed_command_mps;
+    add_input(input, c.time_ns, v);
+    used = true;
+  }
+  if (used) ++counts_.bywire;
 }
 
 int TwinEngine::input_of_channel(std::uint32_t channel) const {
@@ -94,14 +129,17 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
     for (; i < ready_.size() && ready_[i].t_ns == t_ns; ++i)
       update_.readings.push_back({sensor_of_.at(ready_[i].channel), update_.t, ready_[i].value});
     if (update_.t < filter_->estimate().t) continue;  // (before the model's start)
+    const auto start = std::chrono::steady_clock::now();
     try {
       filter_->predict_to(update_.t);
     } catch (const std::runtime_error& e) {
       ++counts_.prediction_failed;
       problem_ = e.what();
+      counts_.filter_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       continue;
     }
     update_.outcome = filter_->correct(update_.readings);
+    counts_.filter_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     counts_.applied += static_cast<long>(update_.readings.size());
     ++counts_.updates;
     ++updates;

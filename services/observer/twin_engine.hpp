@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "ingest/session.hpp"
 #include "services/observer/live_inputs.hpp"
 #include "services/observer/reorder_buffer.hpp"
 #include "twin/observer/config.hpp"
@@ -30,6 +31,7 @@ struct EngineOptions {
   double reorder_window_s = 0.05;  // a sample waits for samples this much newer
   InputHold inputs = InputHold::linear;
   std::string filter;  // "": the observer file's kind
+  bool force_estimation = false;  // or the observer file's
 };
 
 // One filter update: the sensors' readings of one source time.
@@ -45,20 +47,27 @@ struct EngineCounts {
   long updates = 0;          // filter updates (source times)
   long unknown_channel = 0;  // samples of channels no sensor or input reads
   long prediction_failed = 0;  // predictions that did not converge (their readings skipped)
+  long bywire = 0;           // by-wire commands that set a model input
+  double filter_seconds = 0.0;  // wall time in the filter's predictions and corrections
 };
 
 class TwinEngine {
  public:
   TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::ObserverConfig& cfg, const EngineOptions& o);
-  // The session's channels (a catalog: id -> name): the sensors' and inputs' channels
-  // resolved by name. Throws std::invalid_argument naming the channel a sensor or input
-  // reads and the session lacks. Inputs may instead come by role (add_input).
-  void set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session);
+  // The session's channels (a catalog: id -> name, and the by-wire role of those that have
+  // one): the sensors' and inputs' channels resolved by name. An input's channel that
+  // carries a by-wire role (steering_angle, throttle, brake_pressure, speed_command) comes
+  // as by-wire commands (add_bywire), any other as samples (add). Throws
+  // std::invalid_argument naming the channel a sensor or input reads and the session lacks.
+  void set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session,
+                    const std::map<std::uint32_t, std::string>& bywire_roles = {});
   // A sample of a channel: a sensor's goes to the reorder buffer (false: late, dropped),
   // an input's to the inputs; others are counted and ignored.
   bool add(std::uint32_t channel, std::int64_t t_ns, double value);
   // A by-wire command for model input i (SI units).
   void add_input(int input, std::int64_t t_ns, double value_si);
+  // A by-wire command: each present field whose role drives an input (set_channels).
+  void add_bywire(const ingest::ByWireSample& c);
   // Applies the samples the window has closed on (every one with flush); on_update is
   // called after each filter update. Returns the updates made.
   int advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update = {});
@@ -72,6 +81,8 @@ class TwinEngine {
   const EngineCounts& counts() const { return counts_; }
   // The model input each channel drives (set_channels), for a caller that routes by-wire.
   int input_of_channel(std::uint32_t channel) const;
+  // The model's inputs as the filter sees them (for an open-loop run beside it).
+  const LiveInputs& inputs() const { return inputs_; }
   const std::string& last_problem() const { return problem_; }
 
  private:
@@ -81,6 +92,7 @@ class TwinEngine {
   LiveInputs inputs_;
   ReorderBuffer buffer_;
   std::map<std::uint32_t, int> sensor_of_, input_of_;  // channel -> sensor / model input
+  std::vector<std::pair<std::uint32_t, int>> role_input_;  // by-wire field bit -> model input
   bool started_ = false;
   std::int64_t origin_ns_ = 0;
   EngineCounts counts_;

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <set>
 #include <stdexcept>
 
 #include "ingest/manifest.hpp"
@@ -241,19 +242,27 @@ int run_observer_session(const SessionOptions& o) {
   return 0;
 }
 
-struct Sample {
-  std::int64_t t_ns = 0;
-  std::uint32_t channel = 0;
-  double value = 0.0;
-};
-
-// twinctl estimate
+// twinctl estimate: the session read whole, then run through the twin's engine (the same
+// ordering, inputs and updates as twin-observer live), with the open-loop model beside it.
 int run_estimate(const EstimateOptions& o) {
   const observer::ObserverConfig cfg = observer::load_observer_config(o.observer);
   auto model = load_filter_model(o.model, o.overrides, cfg);
   const ingest::Manifest manifest = ingest::Manifest::load(o.session);
+  EngineOptions eo;
+  eo.reorder_window_s = 0.0;  // (all samples are in before the first update: flushed in order)
+  eo.filter = o.filter;
+  eo.force_estimation = o.force_estimation;
+  TwinEngine engine(model, cfg, eo);
   std::map<std::string, std::uint32_t> channel_id;
-  for (std::uint32_t i = 0; i < manifest.channels.size(); ++i) channel_id[manifest.channels[i].name] = i;
+  {
+    std::map<std::uint32_t, std::string> names, roles;
+    for (std::uint32_t i = 0; i < manifest.channels.size(); ++i) {
+      names[i] = manifest.channels[i].name;
+      channel_id[manifest.channels[i].name] = i;
+      if (!manifest.channels[i].bywire_role.empty()) roles[i] = manifest.channels[i].bywire_role;
+    }
+    engine.set_channels(names, o.session, roles);
+  }
   auto find_channel = [&](const std::string& name, const std::string& who) {
     const auto it = channel_id.find(name);
     if (it != channel_id.end()) return it->second;
@@ -262,23 +271,8 @@ int run_estimate(const EstimateOptions& o) {
     throw std::invalid_argument(cfg.source + ": " + who + " reads channel '" + name + "', which session " + o.session +
                                 " does not have (channels: " + list + ")");
   };
-  std::map<std::uint32_t, int> sensor_of;  // channel -> sensor index
-  std::vector<observer::SensorSpec> specs;
-  for (size_t k = 0; k < cfg.sensors.size(); ++k) {
-    sensor_of[find_channel(cfg.sensors[k].channel, "sensor '" + cfg.sensors[k].spec.name + "'")] = static_cast<int>(k);
-    specs.push_back(cfg.sensors[k].spec);
-  }
-  // Model inputs <- session channels (the observer file's, else bywire.<input>).
-  for (const auto& ic : cfg.inputs)
-    if (model->input_index(ic.input) < 0)
-      throw std::invalid_argument(cfg.source + ": input '" + ic.input + "' is not an input of " + model->where());
-  std::map<std::uint32_t, int> input_of;  // channel -> model input
-  {
-    const std::vector<std::string> chans = observer::input_channels(cfg, *model);
-    for (size_t i = 0; i < chans.size(); ++i)
-      input_of[find_channel(chans[i], "model input '" + model->inputs[i].name + "'")] = static_cast<int>(i);
-  }
-  std::vector<std::map<std::int64_t, double>> input_samples(model->inputs.size());
+  std::set<std::uint32_t> sensor_channels;
+  for (const auto& sc : cfg.sensors) sensor_channels.insert(channel_id.at(sc.channel));  // (resolved by the engine)
   struct Truth {
     int coord;
     std::uint32_t pos = UINT32_MAX, vel = UINT32_MAX;
@@ -303,24 +297,28 @@ int run_estimate(const EstimateOptions& o) {
       if (it != channel_id.end() && chassis->names()[k] == "forward_velocity") chassis_forward = it->second;
     }
   }
-  // The whole session, in source time.
+  // The whole session, in source time, into the engine.
   ingest::Diagnostics diagnostics;
-  std::vector<Sample> samples;
   std::map<std::uint32_t, std::map<std::int64_t, double>> truth_values;
+  std::int64_t first_ns = INT64_MAX, last_ns = INT64_MIN;  // of the sensors' samples
   {
     ingest::SessionReader reader(manifest, diagnostics);
     ingest::SessionEvent ev;
     while (reader.next(ev) == ingest::SessionReader::Status::event) {
-      const auto* b = std::get_if<ingest::ChannelBatch>(&ev.data);
-      if (!b) continue;
-      const bool sensor = sensor_of.count(b->channel) > 0;
-      bool is_truth = chassis_truth.count(b->channel) > 0;
-      for (const auto& t : truth) is_truth = is_truth || t.pos == b->channel || t.vel == b->channel;
-      const auto input = input_of.find(b->channel);
-      for (size_t k = 0; k < b->values.size(); ++k) {
-        if (sensor) samples.push_back({b->time_at(k), b->channel, b->values[k]});
-        if (is_truth) truth_values[b->channel][b->time_at(k)] = b->values[k];
-        if (input != input_of.end()) input_samples[static_cast<size_t>(input->second)][b->time_at(k)] = b->values[k];
+      if (const auto* c = std::get_if<ingest::ByWireSample>(&ev.data)) {
+        engine.add_bywire(*c);
+        continue;
+      }
+      const auto& b = std::get<ingest::ChannelBatch>(ev.data);
+      const bool sensor = sensor_channels.count(b.channel) > 0;
+      bool is_truth = chassis_truth.count(b.channel) > 0;
+      for (const auto& t : truth) is_truth = is_truth || t.pos == b.channel || t.vel == b.channel;
+      for (size_t k = 0; k < b.values.size(); ++k) {
+        const std::int64_t t = b.time_at(k);
+        if (is_truth) truth_values[b.channel][t] = b.values[k];
+        if (!sensor && is_truth) continue;
+        engine.add(b.channel, t, b.values[k]);  // (a sensor's or an input's; others counted)
+        if (sensor) first_ns = std::min(first_ns, t), last_ns = std::max(last_ns, t);
       }
     }
   }
@@ -330,64 +328,21 @@ int run_estimate(const EstimateOptions& o) {
     for (const auto& [reason, n] : diagnostics.by_reason()) std::cerr << " " << n << " x " << reason << ";";
     std::cerr << " first: " << diagnostics.issues().front().str() << "\n";
   }
-  if (samples.empty()) throw std::invalid_argument(o.session + ": no samples of the sensors' channels");
-  std::stable_sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) { return a.t_ns < b.t_ns; });
-  // Sessions that count from 0 run on their own time; recordings (ns since the epoch)
-  // from their first sample.
-  const std::int64_t origin = samples.front().t_ns < 1'000'000'000'000'000LL ? 0 : samples.front().t_ns;
+  if (first_ns == INT64_MAX) throw std::invalid_argument(o.session + ": no samples of the sensors' channels");
+  for (int i = 0; i < engine.inputs().size(); ++i)
+    if (engine.inputs().samples(i) == 0)
+      throw std::invalid_argument(o.session + ": no samples of the channel that drives model input '" + model->inputs[static_cast<size_t>(i)].name + "'");
+  const LiveInputs& live_inputs = engine.inputs();
+  const auto apply_inputs = [&live_inputs](double t, mbs::Data& d) { live_inputs.evaluate(t, d); };
 
-  // The inputs: every channel's samples in the input's unit, on the union of their times
-  // (linear interpolation of each at the others' times keeps each piecewise-linear signal).
-  models::InputTable inputs;
-  if (!model->inputs.empty()) {
-    std::vector<std::int64_t> grid;
-    for (size_t i = 0; i < input_samples.size(); ++i) {
-      if (input_samples[i].empty())
-        throw std::invalid_argument(o.session + ": no samples of the channel that drives model input '" + model->inputs[i].name + "'");
-      for (const auto& [t, v] : input_samples[i]) grid.push_back(t);
-    }
-    std::sort(grid.begin(), grid.end());
-    grid.erase(std::unique(grid.begin(), grid.end()), grid.end());
-    std::vector<double> t;
-    for (std::int64_t g : grid) t.push_back(1e-9 * static_cast<double>(g - origin));
-    std::vector<std::vector<double>> values(model->inputs.size());
-    for (size_t i = 0; i < input_samples.size(); ++i) {
-      const InputUnit u = input_unit(model->inputs[i], *model);
-      const auto& m = input_samples[i];
-      for (std::int64_t g : grid) {
-        auto hi = m.lower_bound(g);
-        double v = 0.0;
-        if (hi == m.end()) {
-          v = std::prev(hi)->second;
-        } else if (hi->first == g || hi == m.begin()) {
-          v = hi->second;
-        } else {
-          const auto lo = std::prev(hi);
-          const double a = static_cast<double>(g - lo->first) / static_cast<double>(hi->first - lo->first);
-          v = lo->second + a * (hi->second - lo->second);
-        }
-        values[i].push_back((v - u.offset) / u.factor);  // SI on the wire -> the input's unit
-      }
-    }
-    inputs = models::InputTable(std::move(t), std::move(values), o.session);
-  }
-  const auto apply_inputs = [&inputs](double t, mbs::Data& d) { inputs.evaluate(t, d); };
-
-  observer::FilterOptions fo = observer::filter_options(cfg, *model);
-  if (!inputs.empty()) fo.inputs = apply_inputs;
-  fo.force_estimation = fo.force_estimation || o.force_estimation;
-  const observer::FilterKind kind = o.filter.empty() ? cfg.kind : observer::parse_filter_kind(o.filter);
-  auto filter = observer::make_filter(kind, model, specs, fo);
-  filter->initialize(mbs::Data(*model), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration);
+  const observer::FilterOptions fo = observer::filter_options(cfg, *model);
   auto open = mbs::make_integrator(model, fo.integrator);
   mbs::Data od(*model);
-  apply_inputs(od.t, od);
-  open->initialize(od);
-  bool open_stalled = false;
+  // (The open loop starts when the engine does, at its origin: the first sensor sample.)
+  bool open_started = false, open_stalled = false;
   double open_stalled_at = 0.0;
   std::string open_problem;
-
-  EstimateCsv csv(o.out, *filter, cfg, chassis.get());
+  std::unique_ptr<EstimateCsv> csv;
 
   // Squared errors of the estimate and of the open loop against a truth channel.
   // (The open loop's stop when its model's step fails.)
@@ -411,26 +366,17 @@ int run_estimate(const EstimateOptions& o) {
   double nis_sum = 0.0;
   long nis_dof = 0, rows = 0;
   const auto start = std::chrono::steady_clock::now();
-  double filter_seconds = 0.0;  // in the filter's prediction and correction only
-  size_t i = 0;
   int last_percent = -1;
-  const std::int64_t last_ns = samples.back().t_ns;
-  while (i < samples.size()) {
-    const std::int64_t t_ns = samples[i].t_ns;
-    std::vector<observer::Measurement> ms;
-    std::vector<int> sensor_at;
-    for (; i < samples.size() && samples[i].t_ns == t_ns; ++i) {
-      const int s = sensor_of.at(samples[i].channel);
-      ms.push_back({s, 1e-9 * static_cast<double>(t_ns - origin), samples[i].value});
+  engine.advance(true, [&](const EngineUpdate& up) {
+    const observer::Filter& filter = engine.filter();
+    if (!open_started) {
+      apply_inputs(od.t, od);
+      open->initialize(od);
+      csv = std::make_unique<EstimateCsv>(o.out, filter, cfg, chassis.get());
+      open_started = true;
     }
-    const double t = 1e-9 * static_cast<double>(t_ns - origin);
-    if (t < filter->estimate().t) continue;  // (before the model's start: nothing to do)
-    const auto filter_start = std::chrono::steady_clock::now();
-    filter->predict_to(t);
-    auto filter_end = std::chrono::steady_clock::now();
-    filter_seconds += std::chrono::duration<double>(filter_end - filter_start).count();
-    while (!open_stalled && t - od.t > 1e-9) {
-      const double h = std::min(fo.dt, t - od.t);
+    while (!open_stalled && up.t - od.t > 1e-9) {
+      const double h = std::min(fo.dt, up.t - od.t);
       long open_steps = 0, open_retries = 0;
       const mbs::StepReport rep = observer::step_with_retries(*open, od, h, apply_inputs, open_steps, open_retries);
       if (!rep.converged) {
@@ -442,14 +388,11 @@ int run_estimate(const EstimateOptions& o) {
                   << " s failed (" << rep.message << "); its RMSE covers the time before\n";
       }
     }
-    const auto correct_start = std::chrono::steady_clock::now();
-    const observer::UpdateOutcome& u = filter->correct(ms);
-    filter_end = std::chrono::steady_clock::now();
-    filter_seconds += std::chrono::duration<double>(filter_end - correct_start).count();
+    const observer::UpdateOutcome& u = up.outcome;
     nis_sum += u.nis;
     nis_dof += u.used;
-    csv.row(t, *filter, ms, u);
-    const auto& e = filter->estimate();
+    csv->row(up.t, filter, up.readings, u);
+    const auto& e = filter.estimate();
     if (chassis) {
       const std::vector<double> est = chassis->read(e), open_loop = chassis->read(od);
       // Against the truth; the sideslip only while the truth moves at more than 1 m/s (at
@@ -458,24 +401,27 @@ int run_estimate(const EstimateOptions& o) {
         if (chassis->names()[k] == "sideslip") {
           if (chassis_forward == UINT32_MAX) continue;
           const auto& forward = truth_values[chassis_forward];
-          const auto it = forward.find(t_ns);
+          const auto it = forward.find(up.t_ns);
           if (it == forward.end() || std::abs(it->second) < 1.0) continue;
         }
-        accumulate(channel, t_ns, est[k], open_loop[k], chassis_errors[k]);
+        accumulate(channel, up.t_ns, est[k], open_loop[k], chassis_errors[k]);
       }
     }
     ++rows;
     for (const auto& tt : truth) {
-      accumulate(tt.pos, t_ns, e.q[tt.coord], od.q[tt.coord], pos_errors[tt.coord]);
-      accumulate(tt.vel, t_ns, e.qd[tt.coord], od.qd[tt.coord], vel_errors[tt.coord]);
+      accumulate(tt.pos, up.t_ns, e.q[tt.coord], od.q[tt.coord], pos_errors[tt.coord]);
+      accumulate(tt.vel, up.t_ns, e.qd[tt.coord], od.qd[tt.coord], vel_errors[tt.coord]);
     }
-    const int percent = static_cast<int>(100.0 * static_cast<double>(t_ns - samples.front().t_ns) /
-                                         std::max<double>(1.0, static_cast<double>(last_ns - samples.front().t_ns)));
+    const int percent = static_cast<int>(100.0 * static_cast<double>(up.t_ns - first_ns) /
+                                         std::max<double>(1.0, static_cast<double>(last_ns - first_ns)));
     if (!o.quiet && percent / 10 != last_percent / 10) {
-      std::cerr << "twinctl estimate: " << filter->name() << " t = " << t << " s (" << percent << " %)\n";
+      std::cerr << "twinctl estimate: " << filter.name() << " t = " << up.t << " s (" << percent << " %)\n";
       last_percent = percent;
     }
-  }
+  });
+  if (!csv) throw std::invalid_argument(o.session + ": no sample of the sensors' channels at or after the model's start");
+  const observer::Filter* filter = &engine.filter();
+  const double filter_seconds = engine.counts().filter_seconds;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto& cnt = filter->counts();
   nlohmann::json j;
@@ -483,7 +429,7 @@ int run_estimate(const EstimateOptions& o) {
   j["model"] = o.model;
   j["session"] = o.session;
   j["observer"] = o.observer;
-  j["force_estimation"] = fo.force_estimation;
+  j["force_estimation"] = filter->force_estimation();
   j["updates"] = cnt.updates;
   j["measurements"] = cnt.measurements;
   j["gated"] = cnt.gated;
@@ -492,13 +438,18 @@ int run_estimate(const EstimateOptions& o) {
   j["covariance_bad"] = cnt.covariance_bad;
   j["retried_steps"] = cnt.retried;  // multibody steps that failed and were taken again in halves
   if (!filter->last_problem().empty()) j["last_problem"] = filter->last_problem();
+  if (engine.counts().prediction_failed > 0) {
+    j["predictions_failed"] = engine.counts().prediction_failed;  // (their readings skipped)
+    j["last_prediction_problem"] = engine.last_problem();
+  }
+  j["bywire_commands"] = engine.counts().bywire;
   j["rows"] = rows;
   j["multibody_steps_per_update"] = rows ? static_cast<double>(cnt.steps) / static_cast<double>(rows) : 0.0;
   // The filter's own time (prediction and correction; not the open loop, the output).
   j["us_per_update"] = rows ? 1e6 * filter_seconds / static_cast<double>(rows) : 0.0;
   j["wall_seconds"] = seconds;
-  if (!samples.empty() && samples.back().t_ns > samples.front().t_ns)
-    j["filter_real_time_factor"] = 1e-9 * static_cast<double>(samples.back().t_ns - samples.front().t_ns) / std::max(1e-12, filter_seconds);
+  if (last_ns > first_ns)
+    j["filter_real_time_factor"] = 1e-9 * static_cast<double>(last_ns - first_ns) / std::max(1e-12, filter_seconds);
   j["mean_nis_per_measurement"] = nis_dof ? nis_sum / static_cast<double>(nis_dof) : 0.0;
   j["rejected_samples"] = diagnostics.count();
   const std::pair<const std::map<int, Errors>*, const char*> kinds[] = {{&pos_errors, "position"}, {&vel_errors, "velocity"}};
