@@ -107,6 +107,27 @@ bool TwinEngine::add(std::uint32_t channel, std::int64_t t_ns, double value) {
 
 void TwinEngine::add_input(int input, std::int64_t t_ns, double value_si) { inputs_.add(input, t_ns, value_si); }
 
+void TwinEngine::settle(mbs::Data& d) const {
+  // The inputs of t = 0 held (the values, without their rates), the model stepped with the
+  // filter's own integrator and step, then its clock set back to 0.
+  const auto held = [this](double, mbs::Data& x) {
+    inputs_.evaluate(0.0, x);
+    x.input_rate.setZero();
+  };
+  const observer::FilterOptions fo = observer::filter_options(cfg_, *model_);
+  auto integ = mbs::make_integrator(model_, fo.integrator);
+  held(0.0, d);
+  integ->initialize(d);
+  long steps = 0, retries = 0;
+  while (d.t < cfg_.settle - 1e-12) {
+    const mbs::StepReport rep = observer::step_with_retries(*integ, d, std::min(fo.dt, cfg_.settle - d.t), held, steps, retries);
+    if (!rep.converged)
+      throw std::runtime_error(cfg_.source + ": the model's settling run (filter.settle " + std::to_string(cfg_.settle) +
+                               " s) failed at t = " + std::to_string(d.t) + " s: " + rep.message);
+  }
+  d.t = 0.0;
+}
+
 int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update) {
   ready_.clear();
   buffer_.release(flush, ready_);
@@ -116,7 +137,9 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
     // then (the window's worth beyond it).
     origin_ns_ = ready_.front().t_ns < 1'000'000'000'000'000LL ? 0 : ready_.front().t_ns;
     inputs_.set_origin(origin_ns_);
-    filter_->initialize(mbs::Data(*model_), cfg_.sigma_position, cfg_.sigma_velocity, cfg_.sigma_acceleration);
+    initial_ = std::make_unique<mbs::Data>(*model_);
+    if (cfg_.settle > 0.0) settle(*initial_);
+    filter_->initialize(*initial_, cfg_.sigma_position, cfg_.sigma_velocity, cfg_.sigma_acceleration);
     started_ = true;
   }
   int updates = 0;

@@ -84,8 +84,12 @@ class TwinEngine {
   // The model's inputs as the filter sees them (for an open-loop run beside it).
   const LiveInputs& inputs() const { return inputs_; }
   const std::string& last_problem() const { return problem_; }
+  // The state the filter started from (the model's initial state, settled for the observer
+  // file's filter.settle at the first inputs), once started.
+  const mbs::Data& initial_state() const { return *initial_; }
 
  private:
+  void settle(mbs::Data& d) const;
   std::shared_ptr<const mbs::Model> model_;
   observer::ObserverConfig cfg_;
   std::unique_ptr<observer::Filter> filter_;
@@ -99,6 +103,7 @@ class TwinEngine {
   std::vector<TimedSample> ready_;
   EngineUpdate update_;
   std::string problem_;
+  std::unique_ptr<mbs::Data> initial_;
 };
 
 }  // namespace twin::services

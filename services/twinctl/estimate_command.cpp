@@ -53,6 +53,7 @@ std::string quantity_of(observer::SensorKind k) {
     case observer::SensorKind::position: return "position";
     case observer::SensorKind::wheel_speed: return "angular_velocity";
     case observer::SensorKind::distance: return "position";
+    case observer::SensorKind::odometer: return "velocity";
   }
   return "?";
 }
@@ -208,7 +209,7 @@ int run_observer_session(const SessionOptions& o) {
       for (size_t k : rf.sensors) {
         const auto& s = cfg.sensors[k];
         const std::string q = quantity_of(s.spec.kind);
-        const std::string u = q == "angle" ? "rad" : q == "angular_velocity" ? "rad/s" : q == "acceleration" ? "m/s^2" : "m";
+        const std::string u = q == "angle" ? "rad" : q == "angular_velocity" ? "rad/s" : q == "acceleration" ? "m/s^2" : q == "velocity" ? "m/s" : "m";
         f << "      - {name: " << s.channel << ", column: " << s.channel << ", quantity: " << q << ", unit: " << u;
         if (s.spec.rate > 0.0) f << ", rate_hz: " << s.spec.rate;
         f << "}\n";
@@ -370,6 +371,7 @@ int run_estimate(const EstimateOptions& o) {
   engine.advance(true, [&](const EngineUpdate& up) {
     const observer::Filter& filter = engine.filter();
     if (!open_started) {
+      od = engine.initial_state();
       apply_inputs(od.t, od);
       open->initialize(od);
       csv = std::make_unique<EstimateCsv>(o.out, filter, cfg, chassis.get());

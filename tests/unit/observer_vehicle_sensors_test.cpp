@@ -168,6 +168,10 @@ TEST(VehicleSensors, ClosedFormGradientsAgreeWithCentralDifferences) {
   observer::SensorSpec w = spec(K::wheel_speed, "");
   w.coordinate = "theta_fl";
   expect_gradients_match(*car, d, w);
+  observer::SensorSpec od = spec(K::odometer, "");
+  od.coordinates = {"theta_rl", "theta_rr"};
+  od.radius = 0.3;
+  expect_gradients_match(*car, d, od);
 
   Scooter sc;
   sc.d.qd += Eigen::VectorXd::Random(sc.m->nq);
@@ -192,6 +196,24 @@ TEST(VehicleSensors, ClosedFormGradientsAgreeWithCentralDifferences) {
   sp.axis = 0;
   sp.at = mbs::Vec3(0.5, 0.2, 0.0);
   expect_gradients_match(*sc.m, sc.d, sp);
+}
+
+TEST(VehicleSensors, OdometerReadsTheMeanSpinOfItsWheelsTimesTheRadius) {
+  auto car = load("twin/models/bywire_car.yaml");
+  mbs::Data d(*car);
+  d.qd[car->coordinate_index("theta_rl")] = 10.0;  // rad/s: a turn, the outer wheel faster
+  d.qd[car->coordinate_index("theta_rr")] = 20.0;
+  observer::SensorSpec od = spec(observer::SensorKind::odometer, "");
+  od.coordinates = {"theta_rl", "theta_rr"};
+  od.radius = 0.3;
+  EXPECT_DOUBLE_EQ(observer::Sensor(*car, od).measure(d), 0.3 * 15.0);  // the differential's mean
+  od.radius = 0.0;
+  EXPECT_THROW(observer::Sensor(*car, od), std::invalid_argument);
+  od.radius = 0.3;
+  od.coordinates = {"theta_rl", "theta_rl"};
+  EXPECT_THROW(observer::Sensor(*car, od), std::invalid_argument);
+  od.coordinates = {"theta_xx"};
+  EXPECT_THROW(observer::Sensor(*car, od), std::invalid_argument);
 }
 
 TEST(ChassisStates, ReadsARigidMotionInChassisAxes) {
@@ -219,6 +241,46 @@ TEST(ChassisStates, ReadsARigidMotionInChassisAxes) {
   EXPECT_NEAR(v[5], 0.5, 1e-12);
   EXPECT_NEAR(v[6], std::atan2(1.0, 10.0), 1e-12);
   EXPECT_THROW(observer::ChassisStates(*car, "trailer"), std::invalid_argument);
+}
+
+TEST(ChassisStates, TheSmallCarTurnedFromWorldAxes) {
+  // The 1/10 car with its chassis yawed 1.1 rad: the velocity of O read in chassis axes.
+  auto car = load("twin/models/f1tenth.yaml");
+  mbs::Data d(*car);
+  const double psi = 1.1, c = std::cos(psi), s = std::sin(psi);
+  auto put = [&](const std::string& v, const mbs::Vec3& x, const mbs::Vec3& xd) {
+    for (int k = 0; k < 3; ++k) {
+      d.q[car->coordinate_index(v + "." + "xyz"[k])] = x[k];
+      d.qd[car->coordinate_index(v + "." + "xyz"[k])] = xd[k];
+    }
+  };
+  // Every point and unit vector of the chassis moved rigidly: turned by psi about z, O
+  // moved to (1, 2, 0.075) at (1.5, 0.1, 0) m/s in chassis axes, yawing at r. (The
+  // chassis's basis is its point differences FL - O, ..., not its unit vectors.)
+  const double r = 0.8;  // rad/s
+  mbs::Mat3 rot;
+  rot << c, -s, 0, s, c, 0, 0, 0, 1;
+  const mbs::Vec3 w(0, 0, r), o(1, 2, 0.075), vo = rot * mbs::Vec3(1.5, 0.1, 0);
+  const mbs::Data ref(*car);
+  auto ref_of = [&](const std::string& v) {
+    mbs::Vec3 x;
+    for (int k = 0; k < 3; ++k) x[k] = ref.q[car->coordinate_index(v + "." + "xyz"[k])];
+    return x;
+  };
+  const mbs::Vec3 o_ref = ref_of("O");
+  for (const char* p : {"O", "FL", "FR", "RL", "RR"}) {
+    const mbs::Vec3 x = o + rot * (ref_of(p) - o_ref);
+    put(p, x, vo + w.cross(x - o));
+  }
+  for (const char* u : {"ux", "uy", "uz"}) {
+    const mbs::Vec3 x = rot * ref_of(u);
+    put(u, x, w.cross(x));
+  }
+  const std::vector<double> v = observer::ChassisStates(*car, "chassis").read(d);
+  EXPECT_NEAR(v[0], 1.5, 1e-12);
+  EXPECT_NEAR(v[1], 0.1, 1e-12);
+  EXPECT_NEAR(v[2], 0.0, 1e-12);
+  EXPECT_NEAR(v[5], r, 1e-12);
 }
 
 TEST(SyntheticSessions, SensorsReadAtTheirOwnRates) {

@@ -219,6 +219,9 @@ void FormulationBase::solve_velocities(Data& d, bool keep_given) {
   sys_.eval_constraints(x, true);
   sys_.eval_time_terms(x);
   sys_.eval_inertia(x);  // the metric M includes the inertial elements' blocks
+  // The given velocities held at d's own values (as solve_positions holds d's given
+  // coordinates): the model file's initial velocities for a state fresh from the model, the
+  // state's own for one that was run (a twin's settled start).
   const Eigen::VectorXd qd_target = d.qd;
   // (M + eps I + alpha (Phi_q^T Phi_q + G)) qd = (M + eps) qd0 - Phi_q^T (alpha Phi_t + sigma)
   //                                               + G (alpha v_g - sigma_g)
@@ -241,7 +244,7 @@ void FormulationBase::solve_velocities(Data& d, bool keep_given) {
     r_ -= w_;
     for (size_t k = 0; k < given.size(); ++k) {
       const int g = given[k];
-      r_[g] += alpha_g * m.qd0[g] - sigma_g[static_cast<Eigen::Index>(k)];
+      r_[g] += alpha_g * qd_target[g] - sigma_g[static_cast<Eigen::Index>(k)];
     }
     sys_.solve(r_.data(), d.qd.data());
     sys_.jac_times(d.qd.data(), wq.data());
@@ -250,7 +253,7 @@ void FormulationBase::solve_velocities(Data& d, bool keep_given) {
     sigma_ += alpha.cwiseProduct(wq);
     for (size_t k = 0; k < given.size(); ++k) {
       const int g = given[k];
-      const double e = d.qd[g] - m.qd0[g];
+      const double e = d.qd[g] - qd_target[g];
       sigma_g[static_cast<Eigen::Index>(k)] += alpha_g * e;
       viol = std::max(viol, std::abs(e));
     }
@@ -263,13 +266,13 @@ void FormulationBase::solve_velocities(Data& d, bool keep_given) {
   int worst = given.front();
   double moved = 0.0;
   for (int g : given)
-    if (std::abs(d.qd[g] - m.qd0[g]) > moved) moved = std::abs(d.qd[g] - m.qd0[g]), worst = g;
+    if (std::abs(d.qd[g] - qd_target[g]) > moved) moved = std::abs(d.qd[g] - qd_target[g]), worst = g;
   sys_.jac_times(d.qd.data(), wq.data());
   wq += sys_.phi_t;
   std::ostringstream os;
   os << m.where() << ": the given initial velocities do not satisfy the constraints: the velocity problem leaves "
      << worst_constraint(wq) << ", and the given velocity of '" << m.coords[static_cast<size_t>(worst)].name
-     << "' at " << d.qd[worst] << " instead of " << m.qd0[worst]
+     << "' at " << d.qd[worst] << " instead of " << qd_target[worst]
      << "; the steps' projections make them consistent (give consistent initial velocities, or fewer)";
   initial_warning_ = os.str();
 }

@@ -75,6 +75,11 @@ bodies:
 coordinates:
   delta_fl: {type: angle, from: uy, to: a_fl, axis: uz, initial: 0}   # steer angles, rad (left +)
   delta_fr: {type: angle, from: uy, to: a_fr, axis: uz, initial: 0}
+  # Heading: the angle from world x to the chassis's forward axis about world z (any pitch
+  # and roll). One equation that holds for every angle, so an observer whose state is the
+  # independent coordinates can carry the heading through the laps' full turns, where a
+  # basis-vector component (ux.y = sin yaw) stops being a coordinate at +-90 deg.
+  yaw: {type: angle, from: x, to: ux, axis: z}
 
 drivers:
   delta_fl: {type: input, input: steer}

@@ -15,6 +15,7 @@ ChassisStates::ChassisStates(const mbs::Model& m, const std::string& body) : m_(
     if (body_->basis.size() < 3)
       throw std::invalid_argument("chassis: body '" + body + "' has no full frame (three basis vectors) in " + m.where());
     names_ = {"forward_velocity", "lateral_velocity", "vertical_velocity", "roll_rate", "pitch_rate", "yaw_rate", "sideslip"};
+    ref_inverse_ = body_->basis_ref.inverse();
     units_ = {"m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s", "rad"};
   } else {
     if (body_->basis.empty()) throw std::invalid_argument("chassis: body '" + body + "' has no basis vector in " + m.where());
@@ -34,8 +35,12 @@ std::vector<double> ChassisStates::read(const mbs::Data& d) const {
   mbs::Mat3 U;
   const mbs::Vec3 w = angular_velocity(*body_, q, qd, &U);
   std::vector<double> out(7);
+  // The chassis axes are the world axes of the reference configuration, carried by the
+  // body's rotation U X^-1 (X: its basis in the reference configuration; the basis may be
+  // point differences, FL - O, before the unit vectors).
+  const mbs::Mat3 A = U * ref_inverse_;
   for (int k = 0; k < 3; ++k) {
-    const mbs::Vec3 e = U.col(k).normalized();
+    const mbs::Vec3 e = A.col(k).normalized();
     out[static_cast<size_t>(k)] = v.dot(e);
     out[static_cast<size_t>(3 + k)] = w.dot(e);
   }

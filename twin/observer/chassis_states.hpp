@@ -1,8 +1,9 @@
 #pragma once
 // What vehicle engineers read off an estimate: the chassis's velocities, angular rates and
 // sideslip, from any state of the model. Spatial models: the velocity of the chassis
-// frame's origin point and the angular velocity, both in the chassis axes (its basis
-// vectors, normalized: x forward, y left, z up for the car), and the sideslip
+// frame's origin point and the angular velocity, both in the chassis axes (the world axes
+// of the model file's reference configuration, turned with the body: x forward, y left,
+// z up for the cars), and the sideslip
 // atan2(v_y, v_x) at that point. Planar models (x forward, y up): the origin's velocity in
 // world axes and the angular rate about z.
 #include <string>
@@ -30,6 +31,7 @@ class ChassisStates {
   const mbs::Model* m_;
   const mbs::BodyInfo* body_ = nullptr;
   std::vector<std::string> names_, units_;
+  mbs::Mat3 ref_inverse_ = mbs::Mat3::Identity();  // of the body's reference basis
 };
 
 }  // namespace twin::observer

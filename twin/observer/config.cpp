@@ -69,7 +69,7 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
     r.fail(root["format"] ? root["format"] : root, std::string("field 'format': expected ") + kObserverFormat);
   if (const auto f = root["filter"]) {
     r.keys(f, {"kind", "dt", "acceleration_psd", "gate", "gate_probability", "force_estimation", "force_psd", "transition", "transition_interval", "independent", "formulation",
-                "step_tolerance"},
+                "step_tolerance", "settle"},
            "'filter'");
     if (f["kind"]) {
       try {
@@ -121,6 +121,10 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
       c.transition_interval = r.number(f["transition_interval"], "transition_interval");
       if (!(c.transition_interval >= 0.0)) r.fail(f["transition_interval"], "field 'transition_interval': must be >= 0 s (0: every step)");
     }
+    if (f["settle"]) {
+      c.settle = r.number(f["settle"], "settle");
+      if (!(c.settle >= 0.0) || !std::isfinite(c.settle)) r.fail(f["settle"], "field 'settle': must be >= 0 s (the model's run before the filter starts)");
+    }
     if (const auto st = f["step_tolerance"]) {
       r.keys(st, {"position", "acceleration"}, "'filter.step_tolerance'");
       if (st["position"]) c.step_tolerance = r.number(st["position"], "step_tolerance.position");
@@ -156,19 +160,24 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   for (const auto& kv : sensors) {
     const std::string name = kv.first.as<std::string>();
     const YAML::Node& n = kv.second;
-    r.keys(n, {"channel", "kind", "coordinate", "body", "at", "axis", "sigma", "model_sigma", "rate", "gravity", "relative_to", "to", "site", "direction"}, "sensor '" + name + "'");
+    r.keys(n, {"channel", "kind", "coordinate", "body", "at", "axis", "sigma", "model_sigma", "rate", "gravity", "relative_to", "to", "site", "direction", "coordinates", "radius"}, "sensor '" + name + "'");
     ObserverSensor os;
     os.spec.name = name;
     if (!n["channel"]) r.fail(n, "sensor '" + name + "': missing key 'channel' (the session channel it reads)");
     os.channel = r.text(n["channel"], "channel");
     if (!channels.insert(os.channel).second) r.fail(n["channel"], "sensor '" + name + "': channel '" + os.channel + "' is read by another sensor");
-    if (!n["kind"]) r.fail(n, "sensor '" + name + "': missing key 'kind' (encoder, gyroscope, accelerometer, position, wheel_speed or distance)");
+    if (!n["kind"]) r.fail(n, "sensor '" + name + "': missing key 'kind' (encoder, gyroscope, accelerometer, position, wheel_speed, distance or odometer)");
     try {
       os.spec.kind = parse_sensor_kind(r.text(n["kind"], "kind"));
     } catch (const std::invalid_argument& e) {
       r.fail(n["kind"], "sensor '" + name + "': " + e.what());
     }
     if (n["coordinate"]) os.spec.coordinate = r.text(n["coordinate"], "coordinate");
+    if (const auto cs = n["coordinates"]) {
+      if (!cs.IsSequence() || cs.size() == 0) r.fail(cs, "sensor '" + name + "': field 'coordinates': expected a list of coordinate names");
+      for (const auto& c : cs) os.spec.coordinates.push_back(r.text(c, "coordinates"));
+    }
+    if (n["radius"]) os.spec.radius = r.number(n["radius"], "radius");
     if (n["body"]) os.spec.body = r.text(n["body"], "body");
     if (n["relative_to"]) os.spec.relative_to = r.text(n["relative_to"], "relative_to");
     auto vec = [&](const YAML::Node& v, const char* key) {

@@ -52,6 +52,10 @@ struct ObserverConfig {
   std::vector<std::string> independent;
   FilterOptions::Transition transition = FilterOptions::Transition::constant_velocity;  // errorEKF
   double transition_interval = FilterOptions{}.transition_interval;  // s
+  // s: the model runs this long at the session's first inputs before the filter starts,
+  // so that it starts at rest on its springs and tires (0: from the model file's initial
+  // state as it is).
+  double settle = 0.0;
   double step_tolerance = FilterOptions{}.step_tolerance, step_acceleration_tolerance = FilterOptions{}.step_acceleration_tolerance;
   // matrix_r: the state in independent coordinates (every filter); penalty: in dependent
   // coordinates (UKF, SSUKF).

@@ -13,8 +13,9 @@ SensorKind parse_sensor_kind(const std::string& s) {
   if (s == "accelerometer") return SensorKind::accelerometer;
   if (s == "position") return SensorKind::position;
   if (s == "wheel_speed") return SensorKind::wheel_speed;
+  if (s == "odometer") return SensorKind::odometer;
   if (s == "distance") return SensorKind::distance;
-  throw std::invalid_argument("unknown sensor kind '" + s + "' (expected encoder, gyroscope, accelerometer, position, wheel_speed or distance)");
+  throw std::invalid_argument("unknown sensor kind '" + s + "' (expected encoder, gyroscope, accelerometer, position, wheel_speed, distance or odometer)");
 }
 
 std::string to_string(SensorKind k) {
@@ -24,6 +25,7 @@ std::string to_string(SensorKind k) {
     case SensorKind::accelerometer: return "accelerometer";
     case SensorKind::position: return "position";
     case SensorKind::wheel_speed: return "wheel_speed";
+    case SensorKind::odometer: return "odometer";
     case SensorKind::distance: return "distance";
   }
   return "?";
@@ -81,7 +83,19 @@ Sensor::Sensor(const mbs::Model& m, const SensorSpec& spec) : m_(&m), spec_(spec
       if (b.name == name) return &b;
     throw std::invalid_argument(who + ": unknown body '" + name + "' (field '" + field + "') in " + m.where());
   };
-  if (spec.kind == SensorKind::encoder || (spec.kind == SensorKind::wheel_speed && !spec.coordinate.empty())) {
+  if (spec.kind == SensorKind::odometer) {
+    if (spec.coordinates.empty()) throw std::invalid_argument(who + ": needs 'coordinates' (the driven wheels' spin coordinates)");
+    if (!(spec.radius > 0.0) || !std::isfinite(spec.radius))
+      throw std::invalid_argument(who + ": 'radius' must be a positive rolling radius in m, got " + std::to_string(spec.radius));
+    for (const auto& c : spec.coordinates) {
+      const int i = m.coordinate_index(c);
+      if (i < 0) throw std::invalid_argument(who + ": unknown coordinate '" + c + "' in " + m.where());
+      support_.push_back(i);
+    }
+    std::sort(support_.begin(), support_.end());
+    if (std::adjacent_find(support_.begin(), support_.end()) != support_.end())
+      throw std::invalid_argument(who + ": a coordinate appears twice in 'coordinates'");
+  } else if (spec.kind == SensorKind::encoder || (spec.kind == SensorKind::wheel_speed && !spec.coordinate.empty())) {
     coord_ = m.coordinate_index(spec.coordinate);
     if (coord_ < 0) throw std::invalid_argument(who + ": unknown coordinate '" + spec.coordinate + "' in " + m.where());
     support_ = {coord_};
@@ -159,6 +173,11 @@ double Sensor::h(const double* q, const double* qd, const double* qdd) const {
       return planar_rate(*body_, q, qd) - (other_ ? planar_rate(*other_, q, qd) : 0.0);
     case SensorKind::distance:
       return (body_point(*body_, at_, q) - (other_ ? body_point(*other_, to_, q) : to_)).norm();
+    case SensorKind::odometer: {
+      double sum = 0.0;
+      for (int i : support_) sum += qd[i];
+      return spec_.radius * sum / static_cast<double>(support_.size());
+    }
   }
   return 0.0;
 }
@@ -255,6 +274,9 @@ void Sensor::gradients(const mbs::Data& d, double* hq, double* hqd, double* hqdd
       if (other_) point_gradient(*other_, to_, -u, hq);
       return;
     }
+    case SensorKind::odometer:
+      for (int i : support_) hqd[i] = spec_.radius / static_cast<double>(support_.size());
+      return;
   }
 }
 

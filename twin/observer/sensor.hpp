@@ -23,8 +23,11 @@ enum class SensorKind {
                   // rate relative to another body (a wheel relative to its fork or knuckle)
   distance,       // m: between a point of a body and a point of another body (or of the world):
                   // a suspension string potentiometer, a laser ride-height sensor over a flat floor
+  odometer,       // m/s: a drivetrain's speed odometry, `radius` times the mean spin rate of
+                  // `coordinates` (the driven wheels behind an open differential, whose mean is
+                  // the motor's speed through the gear: an ESC's or a gearbox sensor's speed)
 };
-// "encoder" | "gyroscope" | "accelerometer" | "position" | "wheel_speed" | "distance"
+// "encoder" | "gyroscope" | "accelerometer" | "position" | "wheel_speed" | "distance" | "odometer"
 SensorKind parse_sensor_kind(const std::string& s);
 std::string to_string(SensorKind k);
 
@@ -33,6 +36,8 @@ struct SensorSpec {
   std::string name;
   SensorKind kind = SensorKind::encoder;
   std::string coordinate;  // encoder, wheel_speed: the coordinate it reads
+  std::vector<std::string> coordinates;  // odometer: the spin coordinates it averages
+  double radius = 0.0;     // odometer: m, the rolling radius that turns spin into speed
   std::string body;        // gyroscope, accelerometer, position, wheel_speed, distance: the body it sits on
   mbs::Vec3 at = mbs::Vec3::Zero();  // accelerometer, position, distance: local coordinates on the body's frame
   // wheel_speed: the body the rate is taken relative to; distance: the body of the other
@@ -77,7 +82,9 @@ class Sensor {
   // The coordinates h depends on (its gradients are zero elsewhere).
   const std::vector<int>& support() const { return support_; }
   bool reads_accelerations() const { return spec_.kind == SensorKind::accelerometer; }
-  bool reads_velocities() const { return spec_.kind == SensorKind::gyroscope || spec_.kind == SensorKind::wheel_speed; }
+  bool reads_velocities() const {
+    return spec_.kind == SensorKind::gyroscope || spec_.kind == SensorKind::wheel_speed || spec_.kind == SensorKind::odometer;
+  }
 
   double measure(const mbs::Data& d) const { return h(d.q.data(), d.qd.data(), d.qdd.data()); }
   // dh/dq, dh/dqd, dh/dqdd at d (each nq long, overwritten), in closed form.

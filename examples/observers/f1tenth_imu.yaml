@@ -1,0 +1,37 @@
+# The 1/10-scale car (twin/models/f1tenth.yaml) on its real sessions (tests/data/f1tenth),
+# observed through the VESC's IMU alone and driven by its commands (docs/f1tenth_twin.md):
+#   build/bin/twinctl estimate --model twin/models/f1tenth.yaml --session tests/data/f1tenth/DS1.yaml \
+#       --observer examples/observers/f1tenth_imu.yaml --out /tmp/f1/DS1_imu.csv
+# The particle filter's odometry and pose (pfodom.*, pf.*) are the reference: no sensor
+# here reads them. f1tenth_imu_odometry.yaml adds the ESC's speed odometry.
+format: twin-observer/1
+description: 1/10-scale car, VESC IMU (3 accelerometers, 3 gyroscopes, 30 Hz), steering and ESC speed commands
+filter:
+  kind: errorekf
+  dt: 0.002                  # s
+  # Plant noise, (unit/s^2)^2 s: the car's model misses much (understeer against the
+  # kinematic yaw rate, the ESC's real response, bumps), so the coordinates wander freely;
+  # the attitude and the wheel spins less.
+  acceleration_psd: {default: 10, O.z: 0.01, ux.z: 0.01, uy.z: 0.01, theta_fl: 1000, theta_fr: 1000, theta_rl: 1000, theta_rr: 1000}
+  transition: tangent
+  transition_interval: 0.01  # s
+  settle: 1.0                # s: the model rolls at the first commands and settles on its tires first
+  # The state: the cog O, the heading yaw (an angle through the laps' full turns), pitch
+  # (ux.z) and roll (uy.z), the four wheel spins.
+  independent: [O.x, O.y, O.z, yaw, ux.z, uy.z, theta_fl, theta_fr, theta_rl, theta_rr]
+initial_sigma: {position: 0.001, velocity: 0.5}
+chassis: chassis
+inputs:                      # the sessions' by-wire commands (roles steering_angle, speed_command)
+  steer: {channel: cmd.steer}
+  speed: {channel: cmd.speed}
+sensors:
+  # The IMU, taken at the cog (its mounting point on the car is not known), chassis axes
+  # (the manifest turns the chip's axes into the chassis's). The chassis's basis is its
+  # point differences (FL - O, ...), so axes are given as directions of the model file.
+  # Roll and pitch rates and the vertical acceleration are left out: on this car without
+  # suspension they are the chassis's vibration (15 deg/s and 0.36 g r.m.s.), which the
+  # model does not carry. Sigmas: the readings' scatter
+  # on a driving car (vibration, not the chip's noise floor).
+  imu_ax: {channel: imu.accel.x, kind: accelerometer, body: chassis, site: [0, 0, 0.075], direction: [1, 0, 0], sigma: 3.0, gravity: [0, 0, -9.81]}
+  imu_ay: {channel: imu.accel.y, kind: accelerometer, body: chassis, site: [0, 0, 0.075], direction: [0, 1, 0], sigma: 3.0, gravity: [0, 0, -9.81]}
+  imu_gz: {channel: imu.gyro.z, kind: gyroscope, body: chassis, direction: [0, 0, 1], sigma: 0.05}
