@@ -5,14 +5,15 @@
 # The particle filter's odometry and pose (pfodom.*, pf.*) are the reference: no sensor
 # here reads them. f1tenth_imu_odometry.yaml adds the ESC's speed odometry.
 format: twin-observer/1
-description: 1/10-scale car, VESC IMU (3 accelerometers, 3 gyroscopes, 30 Hz), steering and ESC speed commands
+description: 1/10-scale car, VESC IMU (yaw rate, forward and lateral acceleration, 30 Hz), steering and ESC speed commands
 filter:
   kind: errorekf
   dt: 0.002                  # s
-  # Plant noise, (unit/s^2)^2 s: the car's model misses much (understeer against the
-  # kinematic yaw rate, the ESC's real response, bumps), so the coordinates wander freely;
-  # the attitude and the wheel spins less.
-  acceleration_psd: {default: 10, O.z: 0.01, ux.z: 0.01, uy.z: 0.01, theta_fl: 1000, theta_fr: 1000, theta_rl: 1000, theta_rr: 1000}
+  # Plant noise, (unit/s^2)^2 s. The chassis's translation and heading follow the tires
+  # (0.3: at 1 to 10 the IMU's vibration let the forward speed wander, DS1 speed RMSE 0.74
+  # -> 0.83 m/s, and with the odometry the chassis slid off its wheels); the height and
+  # attitude ride on the tires' springs (0.01); the wheel spins follow the ESC loosely.
+  acceleration_psd: {default: 0.3, O.z: 0.01, ux.z: 0.01, uy.z: 0.01, theta_fl: 100, theta_fr: 100, theta_rl: 100, theta_rr: 100}
   transition: tangent
   transition_interval: 0.01  # s
   settle: 1.0                # s: the model rolls at the first commands and settles on its tires first

@@ -27,15 +27,16 @@ void EstimateCsv::header(const observer::Filter& f) {
   if (chassis_)
     for (const auto& n : chassis_->names()) out_ << ",chassis:" << n;
   for (const auto& s : sensor_names_) out_ << ",innovation:" << s << ",innovation_std:" << s;
-  out_ << ",nis,used\n";
+  out_ << ",nis,used,source_time_ns\n";
   header_ = true;
 }
 
-void EstimateCsv::row(double t, const observer::Filter& f, const std::vector<observer::Measurement>& readings,
-                      const observer::UpdateOutcome& u) {
+void EstimateCsv::row(const EngineUpdate& up, const observer::Filter& f) {
   if (!header_) header(f);
+  const std::vector<observer::Measurement>& readings = up.readings;
+  const observer::UpdateOutcome& u = up.outcome;
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9f", t);
+  std::snprintf(buf, sizeof buf, "%.9f", up.t);
   out_ << buf;
   const auto& e = f.estimate();
   const Eigen::MatrixXd& P = f.covariance();
@@ -70,7 +71,7 @@ void EstimateCsv::row(double t, const observer::Filter& f, const std::vector<obs
     std::snprintf(buf, sizeof buf, ",%.6g,%.6g", innov[a], innov_std[a]);
     out_ << buf;
   }
-  std::snprintf(buf, sizeof buf, ",%.6g,%d\n", u.nis, u.used);
+  std::snprintf(buf, sizeof buf, ",%.6g,%d,%lld\n", u.nis, u.used, static_cast<long long>(up.t_ns));
   out_ << buf;
 }
 

@@ -2,12 +2,14 @@
 // The estimate as CSV, a row per filter update: t; each state coordinate and its standard
 // deviation (z, then v: zd, and a: zdd with force estimation); the force estimate; the
 // chassis states; each sensor's innovation and its standard deviation (NaN where it did
-// not read); the update's NIS and readings used. twinctl estimate and twin-observer --out
+// not read); the update's NIS and readings used; the source time (ns, the session's clock,
+// for comparisons against the session's other channels). twinctl estimate and twin-observer --out
 // write the same file, so the two compare column by column.
 #include <fstream>
 #include <string>
 #include <vector>
 
+#include "services/observer/twin_engine.hpp"
 #include "twin/observer/chassis_states.hpp"
 #include "twin/observer/config.hpp"
 #include "twin/observer/filter.hpp"
@@ -19,8 +21,8 @@ class EstimateCsv {
   // Throws std::runtime_error when the file cannot be written.
   EstimateCsv(const std::string& path, const observer::Filter& f, const observer::ObserverConfig& cfg,
               const observer::ChassisStates* chassis);
-  // readings: the update's (NaN ones were not used, as the filter skips them).
-  void row(double t, const observer::Filter& f, const std::vector<observer::Measurement>& readings, const observer::UpdateOutcome& u);
+  // The update's row (its NaN readings were not used, as the filter skips them).
+  void row(const EngineUpdate& up, const observer::Filter& f);
 
  private:
   void header(const observer::Filter& f);

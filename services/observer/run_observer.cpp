@@ -177,7 +177,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     const observer::Filter& f = v.engine->filter();
-    if (v.csv) v.csv->row(u.t, f, u.readings, u.outcome);
+    if (v.csv) v.csv->row(u, f);
     // twin/innovation: one sample per reading used (the outcome lists the finite ones).
     for (std::size_t a = 0, k = 0; a < u.readings.size() && k < u.outcome.innovation.size(); ++a) {
       const observer::Measurement& r = u.readings[a];

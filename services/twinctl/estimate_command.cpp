@@ -393,7 +393,7 @@ int run_estimate(const EstimateOptions& o) {
     const observer::UpdateOutcome& u = up.outcome;
     nis_sum += u.nis;
     nis_dof += u.used;
-    csv->row(up.t, filter, up.readings, u);
+    csv->row(up, filter);
     const auto& e = filter.estimate();
     if (chassis) {
       const std::vector<double> est = chassis->read(e), open_loop = chassis->read(od);
@@ -505,6 +505,8 @@ void add_estimate_commands(CLI::App& app, int& exit_code) {
                              vertical velocity, pitch rate
   innovation:<sensor>, innovation_std:<sensor>   reading minus prediction, and sqrt(S_ii) (empty: no reading)
   nis, used                  NIS of the update and the measurements it applied
+  source_time_ns             the update's time on the session's source clock (ns; for twinctl validate
+                             against the session's channels: --time-column source_time_ns --time-unit ns)
 Summary (stderr, and --summary-json): counts (updates, measurements, gated, not_finite, failed,
 covariance_bad, retried_steps), us_per_update (the filter alone) and filter_real_time_factor,
 multibody_steps_per_update, mean NIS per measurement, and the RMSE of the estimate and of the

@@ -33,6 +33,7 @@ struct ValidateCommandOptions {
   std::optional<double> from_s, to_s;       // s from the measured first sample
   std::string normaliser = "range";
   bool convert_units = false;
+  bool allow_gaps = false;  // measured samples irregular in time (metrics on their instants)
   std::string align = "source";             // source | start
   std::vector<std::string> runs;            // repeated measured runs
   std::string by = "time";                  // time | distance

@@ -117,6 +117,7 @@ int run_validate(const ValidateCommandOptions& o) {
     min.unit = o.measured_unit;
     cin.unit = o.model_unit;
     cin.allow_gaps = true;  // model output may be irregular (observer steps); it is interpolated
+    min.allow_gaps = o.allow_gaps;
     auto measured = load_series(o.measured, mcols, min);
     auto model = load_series(o.model, ccols, cin);
     if (o.align == "start") {
@@ -356,6 +357,9 @@ void add_metrics_commands(CLI::App& app, int& exit_code) {
   validate->add_option("--to", v.to_s, "span end (inclusive), s from the measured first sample");
   validate->add_option("--normaliser", v.normaliser, "of the NRMSE: range, rms or abs_mean")->capture_default_str();
   validate->add_flag("--convert-units", v.convert_units, "compare different declared units (g, m/s^2) in SI");
+  validate->add_flag("--allow-gaps", v.allow_gaps,
+                     "accept measured samples irregular in time (a particle filter's or a logger's stamps): the "
+                     "metrics on their instants");
   validate->add_option("--align", v.align, "source: both on their source clocks; start: model shifted to start "
                                            "with the measurement")->capture_default_str();
   validate->add_option("--runs", v.runs, "repeated measured runs (files), comma separated")->delimiter(',');
