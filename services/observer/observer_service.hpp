@@ -15,6 +15,7 @@ struct ObserverServiceOptions {
   std::string filter;                   // "": the observer file's
   std::string vehicle;                  // "": every vehicle on the domain
   double reorder_window_s = 0.05;
+  double silence_s = 0.5;  // source time without a sensor's sample that makes it silent
   std::string inputs = "linear";        // held | linear
   double state_rate_hz = 0.0;           // twin/state per second of source time (0: every update)
   std::string out;                      // the estimate as CSV (twinctl estimate's columns), "" : none

@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 
 #include <spdlog/spdlog.h>
 
@@ -49,6 +50,7 @@ struct VehicleTwin {
   Clock::time_point last_data = Clock::now();
   bool ended = false;
   long bywire_samples = 0;
+  std::set<int> silent;  // sensors silent at the last check (logged when it changes)
 };
 
 twin::msg::NamedValue named(const std::string& name, double value, double std_dev, const std::string& unit) {
@@ -71,6 +73,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     cfg = observer::load_observer_config(o.observer);
     model = load_filter_model(o.model, o.overrides, cfg);
     eo.reorder_window_s = o.reorder_window_s;
+    eo.silence_s = o.silence_s;
     eo.inputs = parse_input_hold(o.inputs);
     eo.filter = o.filter;
     TwinEngine probe(model, cfg, eo);  // (the filter and inputs build: refused here, not per vehicle)
@@ -93,7 +96,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
   std::mutex snapshot_mutex;  // the health report reads these from its thread
   struct Snapshot {
     long sensors = 0, late = 0, out_of_order = 0, gated = 0, not_finite = 0, unknown = 0, updates = 0, failed = 0;
-    long states = 0, innovations = 0, bywire = 0, dropped_pending = 0;
+    long states = 0, innovations = 0, bywire = 0, dropped_pending = 0, silent = 0, vehicles = 0;
+    std::string silence;  // which sensors, of which vehicle, since when
     double real_time_factor = 0.0 / 0.0, latency_p50_ms = 0.0 / 0.0, latency_p99_ms = 0.0 / 0.0;
     std::string problem;
   } snap;
@@ -105,7 +109,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
   dds::HealthReporter health(node, o.vehicle, "", [&] {
     std::lock_guard lock(snapshot_mutex);
     dds::HealthReport r;
-    r.state = snap.problem.empty() ? dds::HealthState::running : dds::HealthState::degraded;
+    r.state = snap.problem.empty() && snap.silence.empty() ? dds::HealthState::running : dds::HealthState::degraded;
     r.real_time_factor = snap.real_time_factor;
     r.counters.push_back({std::string(dds::kSensors), static_cast<std::uint64_t>(snap.sensors), static_cast<std::uint64_t>(snap.late),
                           static_cast<std::uint64_t>(snap.not_finite + snap.gated)});
@@ -114,12 +118,16 @@ int run_observer_service(const ObserverServiceOptions& o) {
     r.counters.push_back({"twin/sensors:gated", static_cast<std::uint64_t>(snap.gated), 0, 0});
     r.counters.push_back({"twin/sensors:not_finite", static_cast<std::uint64_t>(snap.not_finite), 0, 0});
     r.counters.push_back({"twin/sensors:dropped", static_cast<std::uint64_t>(snap.unknown + snap.dropped_pending), 0, 0});
+    r.counters.push_back({"twin/sensors:silent", static_cast<std::uint64_t>(snap.silent), 0, 0});
+    r.counters.push_back({std::string(dds::kCatalog), static_cast<std::uint64_t>(snap.vehicles), 0, 0});  // (vehicles followed)
     r.counters.push_back({std::string(dds::kByWire), static_cast<std::uint64_t>(snap.bywire), 0, 0});
     r.counters.push_back({std::string(kState), static_cast<std::uint64_t>(snap.states), 0, 0});
     r.counters.push_back({std::string(kInnovation), static_cast<std::uint64_t>(snap.innovations), 0, 0});
     char buf[160];
     std::snprintf(buf, sizeof buf, "updates %ld; latency p50 %.3f ms, p99 %.3f ms", snap.updates, snap.latency_p50_ms, snap.latency_p99_ms);
-    r.message = snap.problem.empty() ? buf : snap.problem + "; " + buf;
+    r.message = buf;
+    if (!snap.silence.empty()) r.message = snap.silence + "; " + r.message;
+    if (!snap.problem.empty()) r.message = snap.problem + "; " + r.message;
     return r;
   });
   spdlog::info("observing {} with {} (domain {}, profile '{}', reorder window {} s)", o.vehicle.empty() ? "every vehicle" : o.vehicle,
@@ -216,8 +224,31 @@ int run_observer_service(const ObserverServiceOptions& o) {
   const auto refresh_snapshot = [&](bool final) {
     std::lock_guard lock(snapshot_mutex);
     long sensors = 0, late = 0, ooo = 0, gated = 0, nf = 0, unknown = 0, updates = 0, failed = 0, bywire = 0;
-    std::string problem;
+    std::string problem, silence;
+    long silent = 0;
     for (auto& [id, v] : twins) {
+      // Sensors that stopped while others go on: the filter predicts on without them.
+      std::set<int> now;
+      for (const auto& s : v.engine->silent_sensors()) {
+        now.insert(s.sensor);
+        if (v.ended) continue;
+        ++silent;
+        const std::string& name = cfg.sensors[static_cast<std::size_t>(s.sensor)].spec.name;
+        char buf[200];
+        if (s.last_ns == INT64_MIN)
+          std::snprintf(buf, sizeof buf, "%s: sensor '%s' has sent nothing", v.vehicle.c_str(), name.c_str());
+        else
+          std::snprintf(buf, sizeof buf, "%s: sensor '%s' silent for %.3f s of source time", v.vehicle.c_str(), name.c_str(),
+                        1e-9 * static_cast<double>(v.engine->last_applied_ns() - s.last_ns));
+        silence += (silence.empty() ? "" : "; ") + std::string(buf);
+      }
+      for (int k : now)
+        if (!v.silent.count(k) && !v.ended)
+          spdlog::warn("vehicle '{}': sensor '{}' silent (channel {}); the twin predicts on without it", v.vehicle,
+                       cfg.sensors[static_cast<std::size_t>(k)].spec.name, cfg.sensors[static_cast<std::size_t>(k)].channel);
+      for (int k : v.silent)
+        if (!now.count(k)) spdlog::info("vehicle '{}': sensor '{}' resumed", v.vehicle, cfg.sensors[static_cast<std::size_t>(k)].spec.name);
+      v.silent = std::move(now);
       const auto& rc = v.engine->reorder_counts();
       const auto& ec = v.engine->counts();
       const auto& fc = v.engine->filter().counts();
@@ -236,6 +267,9 @@ int run_observer_service(const ObserverServiceOptions& o) {
     snap.sensors = sensors, snap.late = late, snap.out_of_order = ooo, snap.gated = gated, snap.not_finite = nf;
     snap.unknown = unknown, snap.updates = updates, snap.failed = failed, snap.bywire = bywire;
     snap.problem = problem;
+    snap.silence = silence;
+    snap.silent = silent;
+    snap.vehicles = static_cast<long>(twins.size());
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     snap.real_time_factor = wall > 0.0 ? source_advanced / wall : 0.0 / 0.0;
     snap.states = published_states, snap.innovations = published_innovations, snap.dropped_pending = dropped_pending;
@@ -339,6 +373,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     return n;
   };
   std::vector<std::string> ended;  // vehicles whose producer reported the end ("": all)
+  std::set<std::string> finished_early;  // vehicles whose producer finished before their catalog came
   const auto take_health = [&] {
     dds::drain<twin::msg::HealthPubSubType>(r_health, raw, health_msg, [&](const twin::msg::Health& h) {
       if (std::string(h.service()).rfind("twin-ingest", 0) != 0) return;
@@ -354,10 +389,24 @@ int run_observer_service(const ObserverServiceOptions& o) {
         if (!v.ended) advance(v, false);
       if (!ended.empty()) {
         take_data();
-        for (const auto& e : ended)
+        for (const auto& e : ended) {
+          bool known = false;
           for (auto& [id, v] : twins)
-            if (e.empty() || e == id) end_session(v, "the producer finished");
+            if (e.empty() || e == id) end_session(v, "the producer finished"), known = true;
+          // (A producer that finished before its catalog reached us, a twin that joined
+          // late: the session ends once the catalog comes and the waiting batches are in.)
+          if (!known && pending.count(e)) finished_early.insert(e);
+        }
         ended.clear();
+      }
+      for (auto it = finished_early.begin(); it != finished_early.end();) {
+        const auto v = twins.find(*it);
+        if (v == twins.end()) {
+          ++it;
+          continue;
+        }
+        end_session(v->second, "the producer finished");
+        it = finished_early.erase(it);
       }
       if (o.idle_timeout_s > 0)
         for (auto& [id, v] : twins)

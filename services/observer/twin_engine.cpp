@@ -30,6 +30,19 @@ TwinEngine::TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::
   fo.force_estimation = fo.force_estimation || o.force_estimation;
   const observer::FilterKind kind = o.filter.empty() ? cfg_.kind : observer::parse_filter_kind(o.filter);
   filter_ = observer::make_filter(kind, model_, observer::sensor_specs(cfg_), fo);
+  if (!(o.silence_s > 0.0) || !std::isfinite(o.silence_s))
+    throw std::invalid_argument("sensor silence must be > 0 s, got " + std::to_string(o.silence_s));
+  silence_ns_ = static_cast<std::int64_t>(std::llround(o.silence_s * 1e9));
+  sensor_last_ns_.assign(cfg_.sensors.size(), INT64_MIN);
+}
+
+std::vector<TwinEngine::Silence> TwinEngine::silent_sensors() const {
+  std::vector<Silence> out;
+  if (last_applied_ns_ == INT64_MIN) return out;
+  for (std::size_t k = 0; k < sensor_last_ns_.size(); ++k)
+    if (sensor_last_ns_[k] == INT64_MIN || last_applied_ns_ - sensor_last_ns_[k] > silence_ns_)
+      out.push_back({static_cast<int>(k), sensor_last_ns_[k]});
+  return out;
 }
 
 namespace {
@@ -107,11 +120,11 @@ bool TwinEngine::add(std::uint32_t channel, std::int64_t t_ns, double value) {
 
 void TwinEngine::add_input(int input, std::int64_t t_ns, double value_si) { inputs_.add(input, t_ns, value_si); }
 
-void TwinEngine::settle(mbs::Data& d) const {
-  // The inputs of t = 0 held (the values, without their rates), the model stepped with the
-  // filter's own integrator and step, then its clock set back to 0.
-  const auto held = [this](double, mbs::Data& x) {
-    inputs_.evaluate(0.0, x);
+void TwinEngine::settle(mbs::Data& d, double t0) const {
+  // The inputs of t0 held (the values, without their rates), the model stepped with the
+  // filter's own integrator and step from 0, then its clock set to t0.
+  const auto held = [this, t0](double, mbs::Data& x) {
+    inputs_.evaluate(t0, x);
     x.input_rate.setZero();
   };
   const observer::FilterOptions fo = observer::filter_options(cfg_, *model_);
@@ -125,7 +138,7 @@ void TwinEngine::settle(mbs::Data& d) const {
       throw std::runtime_error(cfg_.source + ": the model's settling run (filter.settle " + std::to_string(cfg_.settle) +
                                " s) failed at t = " + std::to_string(d.t) + " s: " + rep.message);
   }
-  d.t = 0.0;
+  d.t = t0;
 }
 
 int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update) {
@@ -137,8 +150,10 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
     // then (the window's worth beyond it).
     origin_ns_ = ready_.front().t_ns < 1'000'000'000'000'000LL ? 0 : ready_.front().t_ns;
     inputs_.set_origin(origin_ns_);
+    const double t0 = 1e-9 * static_cast<double>(ready_.front().t_ns - origin_ns_);
     initial_ = std::make_unique<mbs::Data>(*model_);
-    if (cfg_.settle > 0.0) settle(*initial_);
+    if (cfg_.settle > 0.0) settle(*initial_, t0);
+    initial_->t = t0;
     filter_->initialize(*initial_, cfg_.sigma_position, cfg_.sigma_velocity, cfg_.sigma_acceleration);
     started_ = true;
   }
@@ -164,6 +179,9 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
     update_.outcome = filter_->correct(update_.readings);
     counts_.filter_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     counts_.applied += static_cast<long>(update_.readings.size());
+    for (const auto& r : update_.readings)
+      if (std::isfinite(r.value)) sensor_last_ns_[static_cast<std::size_t>(r.sensor)] = t_ns;
+    last_applied_ns_ = t_ns;
     ++counts_.updates;
     ++updates;
     if (on_update) on_update(update_);

@@ -29,6 +29,9 @@ std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, con
 
 struct EngineOptions {
   double reorder_window_s = 0.05;  // a sample waits for samples this much newer
+  // A sensor with no sample applied for this long (source time) while others go on is
+  // silent: the filter predicts on without it (its uncertainty grows), and health says so.
+  double silence_s = 0.5;
   InputHold inputs = InputHold::linear;
   std::string filter;  // "": the observer file's kind
   bool force_estimation = false;  // or the observer file's
@@ -79,17 +82,27 @@ class TwinEngine {
   std::int64_t origin_ns() const { return origin_ns_; }
   const ReorderCounts& reorder_counts() const { return buffer_.counts(); }
   const EngineCounts& counts() const { return counts_; }
+  // Sensors silent now (no sample applied for silence_s of source time before the newest
+  // applied one), with the source time of their last sample (INT64_MIN: never had one).
+  struct Silence {
+    int sensor;
+    std::int64_t last_ns;
+  };
+  std::vector<Silence> silent_sensors() const;
+  std::int64_t last_applied_ns() const { return last_applied_ns_; }
   // The model input each channel drives (set_channels), for a caller that routes by-wire.
   int input_of_channel(std::uint32_t channel) const;
   // The model's inputs as the filter sees them (for an open-loop run beside it).
   const LiveInputs& inputs() const { return inputs_; }
   const std::string& last_problem() const { return problem_; }
-  // The state the filter started from (the model's initial state, settled for the observer
-  // file's filter.settle at the first inputs), once started.
+  // The state the filter started from, once started: the model's initial state (settled for
+  // the observer file's filter.settle at the first inputs) at the first sample's time. (A
+  // twin that joins a session late, or restarts, starts where the stream is, and the
+  // filter brings it to the vehicle's state.)
   const mbs::Data& initial_state() const { return *initial_; }
 
  private:
-  void settle(mbs::Data& d) const;
+  void settle(mbs::Data& d, double t0) const;
   std::shared_ptr<const mbs::Model> model_;
   observer::ObserverConfig cfg_;
   std::unique_ptr<observer::Filter> filter_;
@@ -104,6 +117,8 @@ class TwinEngine {
   EngineUpdate update_;
   std::string problem_;
   std::unique_ptr<mbs::Data> initial_;
+  std::vector<std::int64_t> sensor_last_ns_;  // per sensor: its last applied sample
+  std::int64_t last_applied_ns_ = INT64_MIN, silence_ns_ = 0;
 };
 
 }  // namespace twin::services

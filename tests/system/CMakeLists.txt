@@ -38,3 +38,4 @@ twin_system_test(monitor_bad_input 7 ${sys}/monitor_bad_input.sh ${out}/monitor_
 twin_system_test(observer_live_offline 8 ${sys}/observer_live_offline.sh ${out}/observer_live_offline)
 # The 1/10 car's twin on its real session DS1, offline against the PF odometry and live over DDS.
 twin_system_test(observer_f1tenth 9 ${sys}/observer_f1tenth.sh ${out}/observer_f1tenth)
+# (Offset 10: tests/integration's observer faults.)
