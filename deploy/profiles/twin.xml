@@ -17,7 +17,9 @@
              nothing is lost, the publisher waits for the slowest reliable reader).
     latched  reliable, TRANSIENT_LOCAL, KEEP_LAST 1 per instance: catalog, terrain,
              discrepancy reports. Late joiners receive the last sample of each instance.
-    state    reliable, KEEP_LAST 16, volatile: estimated state, metrics, health.
+    state    reliable, KEEP_LAST 16, volatile: metrics, health.
+    snapshot the state profile with TRANSIENT_LOCAL durability: estimated state. A
+             dashboard that joins late receives each vehicle's last 16 states at once.
   Keyed topics (key vehicle_id, and tile/chunk/channel where the IDL says so) allow
   64 instances on streams (500 samples in flight each) and 256 on latched and state
   topics: several vehicles share one domain.
@@ -241,6 +243,47 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>16</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+    <data_writer profile_name="snapshot">
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>16</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <times>
+        <!-- acknowledgements within 0.1 s (the default, 3 s, would hold a finishing writer) -->
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="snapshot">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <topic>

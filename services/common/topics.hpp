@@ -16,7 +16,7 @@ inline constexpr std::array<TopicInfo, 11> kTopics{{
     {"twin/catalog", "twin::msg::Catalog", "latched"},
     {"twin/sensors", "twin::msg::SensorBatch", "stream"},
     {"twin/bywire", "twin::msg::ByWireCommand", "stream"},
-    {"twin/state", "twin::msg::EstimatedState", "state"},
+    {"twin/state", "twin::msg::EstimatedState", "snapshot"},
     {"twin/innovation", "twin::msg::Innovation", "stream"},
     {"twin/terrain/mesh", "twin::msg::TerrainMeshTile", "latched"},
     {"twin/terrain/octomap", "twin::msg::OctomapBlob", "latched"},
@@ -30,6 +30,7 @@ inline constexpr std::string_view kCatalog = "twin/catalog";
 inline constexpr std::string_view kSensors = "twin/sensors";
 inline constexpr std::string_view kByWire = "twin/bywire";
 inline constexpr std::string_view kHealth = "twin/health";
+inline constexpr std::string_view kState = "twin/state";
 
 // nullptr when the name is not a topic of the twin.
 const TopicInfo* find_topic(std::string_view name);

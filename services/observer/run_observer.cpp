@@ -36,7 +36,7 @@ namespace twin::services {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr std::string_view kState = "twin/state", kInnovation = "twin/innovation";
+constexpr std::string_view kInnovation = "twin/innovation";
 // Batches of a vehicle whose catalog has not come yet are kept, up to this many.
 constexpr std::size_t kPendingBatches = 100000;
 
@@ -88,7 +88,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
   DataReader* r_sensors = node.reader(dds::kSensors, nullptr, /*raw=*/true);
   DataReader* r_bywire = node.reader(dds::kByWire, nullptr, /*raw=*/true);
   DataReader* r_health = node.reader(dds::kHealth, nullptr, /*raw=*/true);
-  dds::TypedWriter<twin::msg::EstimatedStatePubSubType> w_state(node, kState);
+  dds::TypedWriter<twin::msg::EstimatedStatePubSubType> w_state(node, dds::kState);
   dds::TypedWriter<twin::msg::InnovationPubSubType> w_innovation(node, kInnovation);
 
   std::map<std::string, VehicleTwin> twins;
@@ -121,7 +121,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     r.counters.push_back({"twin/sensors:silent", static_cast<std::uint64_t>(snap.silent), 0, 0});
     r.counters.push_back({std::string(dds::kCatalog), static_cast<std::uint64_t>(snap.vehicles), 0, 0});  // (vehicles followed)
     r.counters.push_back({std::string(dds::kByWire), static_cast<std::uint64_t>(snap.bywire), 0, 0});
-    r.counters.push_back({std::string(kState), static_cast<std::uint64_t>(snap.states), 0, 0});
+    r.counters.push_back({std::string(dds::kState), static_cast<std::uint64_t>(snap.states), 0, 0});
     r.counters.push_back({std::string(kInnovation), static_cast<std::uint64_t>(snap.innovations), 0, 0});
     char buf[160];
     std::snprintf(buf, sizeof buf, "updates %ld; latency p50 %.3f ms, p99 %.3f ms", snap.updates, snap.latency_p50_ms, snap.latency_p99_ms);

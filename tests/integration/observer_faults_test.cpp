@@ -7,7 +7,7 @@
 //   - a burst of NaN samples: counted not finite (health), the estimate goes on;
 //   - the twin killed mid-session and restarted: the new one starts where the stream is
 //     and follows the truth; its health ends FINISHED;
-//   - a twin that joins late gets the latched catalog.
+//   - a twin that joins late gets the latched catalog, a dashboard the last state.
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
@@ -30,6 +30,7 @@
 #include "catalogPubSubTypes.h"
 #include "healthPubSubTypes.h"
 #include "sensorsPubSubTypes.h"
+#include "statePubSubTypes.h"
 #include "services/common/health.hpp"
 #include "services/common/node.hpp"
 #include "services/common/raw_type.hpp"
@@ -299,7 +300,7 @@ TEST(ObserverFaults, ASensorStoppedFor2sIsNamedAndItsUncertaintyGrows) {
   EXPECT_NEAR(s.t.back(), 6.0, 0.01);  // (the prediction went on: rows to the end)
 }
 
-TEST(ObserverFaults, ABurstOfNaNIsCountedAndTheEstimateGoesOn) {
+TEST(ObserverFaults, ABurstOfNaNIsCountedAndTheEstimateGoesOnAndALateDashboardGetsTheLastState) {
   const fs::path dir = temp_dir();
   TwinProcess twin(dir / "nan.csv", dir / "nan.log");
   ASSERT_TRUE(twin.started());
@@ -312,6 +313,26 @@ TEST(ObserverFaults, ABurstOfNaNIsCountedAndTheEstimateGoesOn) {
     if (sensor == 0 && t >= 1.0 && sent_nan < 50) return ++sent_nan, std::nan("");
     return v;
   });
+  // A dashboard that joins now, after the stream, still gets the twin's last state
+  // (twin/state is TRANSIENT_LOCAL: the snapshot profile).
+  std::int64_t newest_state_ns = 0;
+  {
+    twin::dds::Node dashboard(node_options("dashboard"));
+    auto* r = dashboard.reader(twin::dds::kState, nullptr, /*raw=*/true);
+    twin::dds::RawSample raw;
+    twin::msg::EstimatedState st;
+    const auto until = Clock::now() + 5s;
+    while (Clock::now() < until && newest_state_ns == 0) {
+      twin::dds::drain<twin::msg::EstimatedStatePubSubType>(r, raw, st, [&](const twin::msg::EstimatedState& x) {
+        newest_state_ns = std::max(newest_state_ns, x.header().source_time_ns());
+      });
+      std::this_thread::sleep_for(20ms);
+    }
+  }
+  // (The twin holds the last 0.05 s of samples in its reorder window until the session
+  // ends: its newest state is at 2.95 s of the 3 s.)
+  EXPECT_GE(newest_state_ns, 2'900'000'000LL) << "the late dashboard's newest state (ns)";
+  EXPECT_LE(newest_state_ns, 3'000'000'000LL);
   std::this_thread::sleep_for(1500ms);
   car.finish();
   ASSERT_EQ(twin.wait(30s), std::optional<int>(0)) << "twin-observer did not finish; see " << (dir / "nan.log");
