@@ -16,11 +16,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -130,19 +133,21 @@ std::uint64_t counter(const twin::msg::Health& h, const std::string& topic) {
 // The vehicle: a catalog of two encoder channels and their samples from the truth.
 class Vehicle {
  public:
-  explicit Vehicle(std::string session)
+  // `changes`: to the truth's model (as twinctl --set), e.g. another initial position.
+  explicit Vehicle(std::string session, std::string id = "five-bar-1", std::vector<std::string> changes = {})
       : session_(std::move(session)),
+        id_(std::move(id)),
         node_(node_options("twin-ingest")),  // (the twin ends a session on twin-ingest's FINISHED)
         catalog_(node_, twin::dds::kCatalog),
         sensors_(node_, twin::dds::kSensors),
-        health_(node_, "five-bar-1", session_, [] {
+        health_(node_, id_, session_, [] {
           twin::dds::HealthReport r;
           r.state = twin::dds::HealthState::running;
           return r;
         }),
         health_reader_(node_.reader(twin::dds::kHealth, nullptr, /*raw=*/true)) {
     cfg_ = twin::observer::load_observer_config(kSource + "/examples/observers/five_bar_encoders.yaml");
-    model_ = std::make_shared<const twin::mbs::Model>(twin::models::load_model(kSource + "/examples/models/five_bar.yaml"));
+    model_ = std::make_shared<const twin::mbs::Model>(twin::models::load_model(kSource + "/examples/models/five_bar.yaml", changes));
     twin::mbs::IntegratorOptions io = twin::mbs::options_from(model_->solver);
     io.formulation = twin::mbs::Formulation::matrix_r;
     truth_ = twin::observer::simulate_truth(model_, twin::observer::sensor_specs(cfg_), io, kDt, 8.0, 1, 7);
@@ -154,7 +159,7 @@ class Vehicle {
   }
   void publish_catalog() {
     twin::msg::Catalog c;
-    c.vehicle_id("five-bar-1");
+    c.vehicle_id(id_);
     c.header().session_id(session_);
     c.header().sequence_number(1);
     c.vehicle_model("five_bar");
@@ -181,7 +186,7 @@ class Vehicle {
       std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(truth_.t[e - 1] - s0)));
       for (int k = 0; k < static_cast<int>(cfg_.sensors.size()); ++k) {
         twin::msg::SensorBatch m;
-        m.vehicle_id("five-bar-1");
+        m.vehicle_id(id_);
         m.header().session_id(session_);
         m.header().sequence_number(++seq_);
         m.channel_id(static_cast<std::uint32_t>(k));
@@ -224,7 +229,7 @@ class Vehicle {
   const twin::observer::TruthRun& truth() const { return truth_; }
 
  private:
-  std::string session_;
+  std::string session_, id_;
   twin::dds::Node node_;
   twin::dds::TypedWriter<twin::msg::CatalogPubSubType> catalog_;
   twin::dds::TypedWriter<twin::msg::SensorBatchPubSubType> sensors_;
@@ -353,6 +358,65 @@ TEST(ObserverFaults, ABurstOfNaNIsCountedAndTheEstimateGoesOnAndALateDashboardGe
     worst = std::max(worst, std::abs(th.v[i] - truth.q[k][c]));
   }
   EXPECT_LT(worst, 0.05) << "rad: theta1 off the truth after the burst";
+}
+
+TEST(ObserverFaults, TwoVehiclesOnOneDomainEachHaveTheirOwnFilter) {
+  // Two five-bars at once, the second started 0.3 rad off the first: one twin follows
+  // both (a filter per vehicle id), each state on its own truth.
+  const fs::path dir = temp_dir();
+  TwinProcess twin(dir / "two.csv", dir / "two.log");
+  ASSERT_TRUE(twin.started());
+  Vehicle a("two-a", "five-bar-a"), b("two-b", "five-bar-b", {"coordinates.theta1.initial=0.3"});
+  ASSERT_TRUE(a.wait_for_twin(20s));
+  ASSERT_TRUE(b.wait_for_twin(20s));
+  twin::dds::Node dashboard(node_options("dashboard"));
+  auto* r = dashboard.reader(twin::dds::kState, nullptr, /*raw=*/true);
+  // Every state of each vehicle against its own truth (after the first 0.5 s), taken as
+  // they come (the reader keeps the last 16 per vehicle).
+  struct Errors {
+    long states = 0;
+    double worst = 0.0;
+  };
+  std::map<std::string, Errors> errors;
+  const int c = a.coordinate("theta1");
+  std::atomic<bool> done{false};
+  std::thread reader([&] {
+    twin::dds::RawSample raw;
+    twin::msg::EstimatedState st;
+    while (!done) {
+      twin::dds::drain<twin::msg::EstimatedStatePubSubType>(r, raw, st, [&](const twin::msg::EstimatedState& x) {
+        const std::string id(x.vehicle_id().c_str());
+        const Vehicle& v = id == "five-bar-a" ? a : b;
+        const double t = 1e-9 * static_cast<double>(x.header().source_time_ns());
+        const auto k = static_cast<std::size_t>(std::llround(t / kDt));
+        Errors& e = errors[id];
+        ++e.states;
+        if (t >= 0.5 && k < v.truth().q.size())
+          e.worst = std::max(e.worst, std::abs(x.q()[static_cast<std::size_t>(c)] - v.truth().q[k][c]));
+      });
+      std::this_thread::sleep_for(2ms);
+    }
+  });
+  a.publish_catalog();
+  b.publish_catalog();
+  std::thread tb([&] { b.publish(1, 401); });
+  a.publish(1, 401);
+  tb.join();
+  std::this_thread::sleep_for(1500ms);
+  done = true;
+  reader.join();
+  a.finish();
+  b.finish();
+  ASSERT_EQ(twin.wait(30s), std::optional<int>(0)) << "twin-observer did not finish; see " << (dir / "two.log");
+  ASSERT_EQ(errors.size(), 2u);
+  for (const auto& [id, e] : errors) {
+    std::cout << id << ": " << e.states << " states, theta1 at most " << e.worst << " rad off its truth\n";
+    // (twin/state keeps the last 16 per reader: a slow reader may lose some, not many.)
+    EXPECT_GT(e.states, 300) << id;
+    EXPECT_LT(e.worst, 0.05) << id << ": rad, theta1 off its own truth";
+  }
+  // The two truths differ: a mixed-up twin could not follow both.
+  EXPECT_GT(std::abs(a.truth().q[200][c] - b.truth().q[200][c]), 0.1);
 }
 
 TEST(ObserverFaults, ATwinThatJoinsLateGetsTheLatchedCatalog) {
