@@ -34,7 +34,7 @@ twin_service(record twin-record twin_services_common twin_mcap)
 twin_service(monitor twin-monitor twin_services_common twin_ingest twin_metrics yaml-cpp nlohmann_json::nlohmann_json)
 # twin-observer, the twin service; its engine (services/observer/twin_engine.hpp: one
 # vehicle's twin apart from the transport) is what twinctl estimate writes its CSV with.
-twin_service(observer twin-observer twin_services_common twin_observer twin_models twin_ingest)
+twin_service(observer twin-observer twin_services_common twin_observer twin_models twin_ingest nlohmann_json::nlohmann_json)
 twin_service(twinctl twinctl twin_services_common twin_ingest twin_mcap twin_models twin_observer twin_observer_service twin_monitor_service twin_metrics
              twin_plot nlohmann_json::nlohmann_json)
 install(FILES ${PROJECT_SOURCE_DIR}/deploy/profiles/twin.xml DESTINATION share/twin/profiles)

@@ -22,6 +22,7 @@ struct ObserverServiceOptions {
   bool exit_on_end = false;             // exit once the session(s) ended (twin-ingest FINISHED)
   double idle_timeout_s = 0.0;          // wall seconds without data that end a session (0: never)
   double duration_s = 0.0;              // stop after this much wall time (0: until stopped)
+  std::string summary_json;             // at exit: counts, real-time factor, latency percentiles
   dds::NodeOptions node;
 };
 

@@ -10,11 +10,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <set>
 
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include "bywirePubSubTypes.h"
@@ -105,6 +107,10 @@ int run_observer_service(const ObserverServiceOptions& o) {
   // thread's own (refresh_snapshot copies them into snap under the lock).
   long published_states = 0, published_innovations = 0, dropped_pending = 0;
   std::vector<double> latencies_ms;
+  // The whole run's latencies, and the same less the filter's compute since the arrival
+  // (what the service adds: queueing, publishing, the CSV), for --summary-json.
+  std::vector<double> run_latency_ms, run_overhead_ms;
+  double filter_at_arrival = 0.0;  // s of filter compute, all vehicles, at the newest arrival
   Clock::time_point percentiles_at = Clock::now();
   dds::HealthReporter health(node, o.vehicle, "", [&] {
     std::lock_guard lock(snapshot_mutex);
@@ -117,7 +123,10 @@ int run_observer_service(const ObserverServiceOptions& o) {
     r.counters.push_back({"twin/sensors:out_of_order", static_cast<std::uint64_t>(snap.out_of_order), 0, 0});
     r.counters.push_back({"twin/sensors:gated", static_cast<std::uint64_t>(snap.gated), 0, 0});
     r.counters.push_back({"twin/sensors:not_finite", static_cast<std::uint64_t>(snap.not_finite), 0, 0});
-    r.counters.push_back({"twin/sensors:dropped", static_cast<std::uint64_t>(snap.unknown + snap.dropped_pending), 0, 0});
+    // (unused: samples of channels the observer file reads for no sensor or input, such as a
+    // synthetic session's truth; dropped: batches that waited for a catalog that never came.)
+    r.counters.push_back({"twin/sensors:unused", static_cast<std::uint64_t>(snap.unknown), 0, 0});
+    r.counters.push_back({"twin/sensors:dropped", static_cast<std::uint64_t>(snap.dropped_pending), 0, 0});
     r.counters.push_back({"twin/sensors:silent", static_cast<std::uint64_t>(snap.silent), 0, 0});
     r.counters.push_back({std::string(dds::kCatalog), static_cast<std::uint64_t>(snap.vehicles), 0, 0});  // (vehicles followed)
     r.counters.push_back({std::string(dds::kByWire), static_cast<std::uint64_t>(snap.bywire), 0, 0});
@@ -140,6 +149,11 @@ int run_observer_service(const ObserverServiceOptions& o) {
   twin::msg::Innovation innovation_msg;
   Clock::time_point newest_arrival = Clock::now();
 
+  const auto filter_total = [&] {
+    double s = 0.0;
+    for (const auto& [id, v] : twins) s += v.engine->counts().filter_seconds;
+    return s;
+  };
   const auto publish_state = [&](VehicleTwin& v, std::int64_t t_ns) {
     const TwinEngine& e = *v.engine;
     const observer::Filter& f = e.filter();
@@ -180,6 +194,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
     const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
     state_msg.latency_ms(latency);
     latencies_ms.push_back(latency);
+    run_latency_ms.push_back(latency);
+    run_overhead_ms.push_back(latency - 1e3 * (filter_total() - filter_at_arrival));
     if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_states;
   };
 
@@ -344,6 +360,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     });
     n += dds::drain<twin::msg::SensorBatchPubSubType>(r_sensors, raw, batch_msg, [&](const twin::msg::SensorBatch& b) {
       newest_arrival = Clock::now();
+      filter_at_arrival = filter_total();
       const std::string vehicle(b.vehicle_id());
       if (!o.vehicle.empty() && vehicle != o.vehicle) return;
       auto it = twins.find(vehicle);
@@ -426,6 +443,43 @@ int run_observer_service(const ObserverServiceOptions& o) {
     status = 1;
   }
   for (auto* w : {w_state.get(), w_innovation.get()}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  if (!o.summary_json.empty()) {
+    // The whole run: counts (as the last health report), real-time factor, latencies.
+    const auto percentiles = [](std::vector<double> v) {
+      nlohmann::json j;
+      if (v.empty()) return j;
+      std::sort(v.begin(), v.end());
+      j["p50"] = v[v.size() / 2];
+      j["p99"] = v[std::min(v.size() - 1, v.size() * 99 / 100)];
+      j["max"] = v.back();
+      j["samples"] = v.size();
+      return j;
+    };
+    nlohmann::json j;
+    {
+      std::lock_guard lock(snapshot_mutex);
+      j["sensor_samples"] = snap.sensors;
+      j["updates"] = snap.updates;
+      j["late"] = snap.late;
+      j["out_of_order"] = snap.out_of_order;
+      j["gated"] = snap.gated;
+      j["not_finite"] = snap.not_finite;
+      j["unused"] = snap.unknown;
+      j["dropped"] = snap.dropped_pending;
+      j["states_published"] = snap.states;
+      j["innovations_published"] = snap.innovations;
+      j["vehicles"] = snap.vehicles;
+      j["real_time_factor"] = snap.real_time_factor;
+    }
+    j["wall_s"] = std::chrono::duration<double>(Clock::now() - wall_start).count();
+    j["source_s"] = source_advanced;
+    j["filter_s"] = filter_total();
+    j["latency_ms"] = percentiles(run_latency_ms);
+    j["latency_beyond_filter_ms"] = percentiles(run_overhead_ms);
+    std::ofstream f(o.summary_json);
+    f << j.dump(2) << "\n";
+    if (!f) spdlog::error("{}: could not write the summary", o.summary_json);
+  }
   health.finish(status ? dds::HealthState::failed : dds::HealthState::finished, status ? "failed" : "observer stopped");
   return status;
 }
