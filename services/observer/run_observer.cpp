@@ -147,6 +147,11 @@ int run_observer_service(const ObserverServiceOptions& o) {
   double source_advanced = 0.0;  // s of source time the engines advanced, all vehicles
   twin::msg::EstimatedState state_msg;
   twin::msg::Innovation innovation_msg;
+  // The innovations of the updates of one advance, written after its states: a state's
+  // latency does not wait for the innovations of the updates before it in a burst (at
+  // 1 kHz over SHM, p99 beyond the filter 1.4-1.6 ms against 3.8-4.0 ms interleaved; the
+  // replay's real-time factor pays ~10 %: docs/performance.md).
+  std::vector<twin::msg::Innovation> pending_innovations;
   Clock::time_point newest_arrival = Clock::now();
 
   const auto filter_total = [&] {
@@ -202,6 +207,11 @@ int run_observer_service(const ObserverServiceOptions& o) {
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     const observer::Filter& f = v.engine->filter();
     if (v.csv) v.csv->row(u, f);
+    const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
+    if (v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5) {
+      publish_state(v, u.t_ns);
+      v.last_state_ns = u.t_ns;
+    }
     // twin/innovation: one sample per reading used (the outcome lists the finite ones).
     for (std::size_t a = 0, k = 0; a < u.readings.size() && k < u.outcome.innovation.size(); ++a) {
       const observer::Measurement& r = u.readings[a];
@@ -221,13 +231,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
       innovation_msg.nis(nu * nu / s);
       innovation_msg.dof(1);
       innovation_msg.rejected(!u.outcome.accepted[k]);
-      if (w_innovation.write(innovation_msg, u.t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_innovations;
+      pending_innovations.push_back(innovation_msg);
       ++k;
-    }
-    const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
-    if (v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5) {
-      publish_state(v, u.t_ns);
-      v.last_state_ns = u.t_ns;
     }
   };
 
@@ -235,6 +240,10 @@ int run_observer_service(const ObserverServiceOptions& o) {
     const double t0 = v.engine->started() ? v.engine->filter().estimate().t : 0.0;
     v.engine->advance(flush, [&](const EngineUpdate& u) { on_update(v, u); });
     if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
+    for (auto& m : pending_innovations)
+      if (w_innovation.write(m, m.header().source_time_ns(), stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+        ++published_innovations;
+    pending_innovations.clear();
   };
 
   const auto refresh_snapshot = [&](bool final) {
