@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The twin service adds no error: a synthetic session of the by-wire car (its observer
-# file's IMU at 1 kHz and wheel speeds at 100 Hz, by-wire commands of the J-turn) is
-# replayed through twin-ingest into twin-observer, whose estimate (--out) must equal
-# `twinctl estimate` on the same files to numerical precision, row by row. Also: the
-# published twin/state and twin/innovation, and nothing late at replay speed.
+# The twin service adds no error: synthetic sessions of the by-wire car (its observer
+# file's IMU at 1 kHz and wheel speeds at 100 Hz, by-wire commands of the J-turn) and of
+# the scooter (IMU and wheel speed over its step track) are replayed through twin-ingest
+# into twin-observer, whose estimate (--out) must equal `twinctl estimate` on the same
+# files to numerical precision, row by row. Also, for the car: the published twin/state
+# and twin/innovation.
 #   observer_live_offline.sh OUTDIR
 source "$(dirname "$0")/lib.sh"
 out=$1
@@ -12,30 +13,34 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 model="$root/twin/models/bywire_car.yaml"
 obs="$root/examples/observers/bywire_car_imu_wheels.yaml"
 
-RUN_TIMEOUT=300 run_expect 0 "$out/session.log" "$TWIN_BIN/twinctl" observer-session "$model" --observer "$obs" \
-  --inputs "$root/twin/models/inputs/bywire_car_jturn.csv" --duration 1.5 --out "$out/car"
-
-t_start=$(date +%s)
-start_bg twin "$TWIN_BIN/twin-observer" --model "$model" --set bodies.chassis.mass=913 --observer "$obs" \
-  --exit-on-end --idle-timeout 60 --out "$out/live.csv"
-start_bg rec "$TWIN_BIN/twin-record" --out "$out/twin.mcap"
-sleep 2  # (discovery of the twin's writers by the recorder, as in monitor_live_offline.sh)
-timeout 120 "$TWIN_BIN/twin-ingest" "$out/car/session.yaml" --speed max --wait-subscribers 2 --wait-timeout 30 \
-  --summary-json "$out/ingest.json" > "$out/ingest.log" 2>&1 || { cat "$out/ingest.log"; fail "twin-ingest exited $?"; }
-wait_bounded "$twin" 120 twin-observer || fail "twin-observer exited $?"
-sleep 1
-kill -TERM "$rec"
-wait_bounded "$rec" 30 twin-record || fail "twin-record exited $?"
-echo "replay + twin: $(( $(date +%s) - t_start )) s"
-
-run_expect 0 "$out/estimate.log" "$TWIN_BIN/twinctl" estimate --model "$model" --set bodies.chassis.mass=913 \
-  --session "$out/car/session.yaml" --observer "$obs" --out "$out/offline.csv" --quiet
-
-# Row by row, every column: the same times; values within 1e-9 of their scale (both run the
-# same filter on the same doubles; the inputs are interpolated the same way, in another
-# order of operations, and readings of one time go in channel order live, in file order
-# offline: round-off apart).
-python3 - "$out/live.csv" "$out/offline.csv" <<'PY' || fail "live and offline estimates differ"
+# live_offline NAME MODEL OBSERVER "SET ..." SESSION-ARGS...: a synthetic session replayed
+# live (twin-ingest --speed max -> twin-observer, with twin-record) and estimated offline;
+# the two estimates compared row by row.
+live_offline() {
+  local name=$1 model=$2 obs=$3 set=$4
+  shift 4
+  RUN_TIMEOUT=300 run_expect 0 "$out/$name.session.log" "$TWIN_BIN/twinctl" observer-session "$model" --observer "$obs" \
+    "$@" --out "$out/$name"
+  local t_start
+  t_start=$(date +%s)
+  # shellcheck disable=SC2086
+  start_bg twin "$TWIN_BIN/twin-observer" --model "$model" $set --observer "$obs" \
+    --exit-on-end --idle-timeout 60 --out "$out/$name.live.csv"
+  start_bg rec "$TWIN_BIN/twin-record" --out "$out/$name.mcap"
+  sleep 2  # (discovery of the twin's writers by the recorder, as in monitor_live_offline.sh)
+  timeout 120 "$TWIN_BIN/twin-ingest" "$out/$name/session.yaml" --speed max --wait-subscribers 2 --wait-timeout 30 \
+    --summary-json "$out/$name.ingest.json" > "$out/$name.ingest.log" 2>&1 || { cat "$out/$name.ingest.log"; fail "twin-ingest exited $?"; }
+  wait_bounded "$twin" 120 twin-observer || fail "twin-observer exited $?"
+  sleep 1
+  kill -TERM "$rec"
+  wait_bounded "$rec" 30 twin-record || fail "twin-record exited $?"
+  echo "$name: replay + twin: $(( $(date +%s) - t_start )) s"
+  # shellcheck disable=SC2086
+  run_expect 0 "$out/$name.estimate.log" "$TWIN_BIN/twinctl" estimate --model "$model" $set \
+    --session "$out/$name/session.yaml" --observer "$obs" --out "$out/$name.offline.csv" --quiet
+  # Row by row, every column: the same times; values within 1e-9 of their scale (both run
+  # the same engine on the same doubles).
+  python3 - "$out/$name.live.csv" "$out/$name.offline.csv" <<'PY' || fail "$name: live and offline estimates differ"
 import csv, math, sys
 live = list(csv.reader(open(sys.argv[1]))); off = list(csv.reader(open(sys.argv[2])))
 assert live[0] == off[0], "headers differ"
@@ -52,10 +57,18 @@ for r, (a, b) in enumerate(zip(live[1:], off[1:]), 1):
 print(f"largest difference {worst:.3g} ({where})")
 sys.exit(0 if worst <= 1e-9 else 1)
 PY
+}
 
-"$TWIN_BIN/twinctl" mcap info --json "$out/twin.mcap" > "$out/info.json" || fail "mcap info exited $?"
-rows=$(( $(wc -l < "$out/live.csv") - 1 ))
-used=$(python3 -c "import csv, sys; print(sum(int(r['used']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/live.csv")
+live_offline car "$model" "$obs" "--set bodies.chassis.mass=913" \
+  --inputs "$root/twin/models/inputs/bywire_car_jturn.csv" --duration 1.5
+# The scooter over its step track (IMU and wheel speed; no by-wire inputs), 1.5 s.
+live_offline scooter "$root/twin/models/scooter.yaml" "$root/examples/observers/scooter_imu_wheel.yaml" \
+  "--set bodies.frame_and_rider.mass=14+70 --set forces.front_tyre.stiffness=111e3 --set forces.rear_tyres.stiffness=2*70e3" \
+  --duration 1.5
+
+"$TWIN_BIN/twinctl" mcap info --json "$out/car.mcap" > "$out/info.json" || fail "mcap info exited $?"
+rows=$(( $(wc -l < "$out/car.live.csv") - 1 ))
+used=$(python3 -c "import csv, sys; print(sum(int(r['used']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/car.live.csv")
 n_state=$(jq -r '.topics["twin/state"].messages' "$out/info.json")
 n_innov=$(jq -r '.topics["twin/innovation"].messages' "$out/info.json")
 echo "updates $rows, readings used $used; recorded twin/state $n_state, twin/innovation $n_innov"
