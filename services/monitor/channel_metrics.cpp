@@ -371,7 +371,7 @@ PairResult PairAccumulator::running(const m::CompareOptions& options) const {
   return result(acc_, lo_ns_, hi_ns_, any_, options, t_s_, mv_, cv_);
 }
 
-PairResult PairAccumulator::complete(const m::CompareOptions& options) const {
+PairResult PairAccumulator::complete(const m::CompareOptions& options, bool clip_to_model) const {
   if (measured_count_ < 2) throw std::invalid_argument("measured series has fewer than 2 samples");
   if (model_count_ < 2) throw std::invalid_argument("model series has fewer than 2 samples");
   if (model_dropped_ > 0) {
@@ -399,14 +399,23 @@ PairResult PairAccumulator::complete(const m::CompareOptions& options) const {
                                 " s outside the model span [" + std::to_string(t0) + ", " + std::to_string(t1) +
                                 "], beyond one mean model step " + std::to_string(tol) + " s");
   };
+  std::size_t outside = 0;
   for (const auto& s : before_) {
     const double t = rel(s.t_ns);
-    if (t < t0 - tol) refuse(s, t0 - t);
+    if (t < t0 - tol) {
+      if (!clip_to_model) refuse(s, t0 - t);
+      ++outside;
+      continue;
+    }
     take(s, model_first_v_, bt, bm, bc);
   }
   for (const auto& s : pending_) {
     const double t = rel(s.t_ns);
-    if (t > t1 + tol) refuse(s, t - t1);
+    if (t > t1 + tol) {
+      if (!clip_to_model) refuse(s, t - t1);
+      ++outside;
+      continue;
+    }
     take(s, model_.back().v, at, am, ac);
   }
   std::vector<double> t_s, mv, cv;
@@ -419,7 +428,9 @@ PairResult PairAccumulator::complete(const m::CompareOptions& options) const {
     mv.insert(mv.end(), am.begin(), am.end());
     cv.insert(cv.end(), ac.begin(), ac.end());
   }
-  return result(acc, lo, hi, any, options, std::move(t_s), std::move(mv), std::move(cv));
+  PairResult r = result(acc, lo, hi, any, options, std::move(t_s), std::move(mv), std::move(cv));
+  r.outside_model = outside;
+  return r;
 }
 
 PairResult compare_series(const TimedSeries& measured, const TimedSeries& model, std::optional<std::int64_t> from_ns,

@@ -166,6 +166,7 @@ struct PairResult {
   std::int64_t reference_ns = 0;        // time 0 of t_s: the first measured sample
   std::vector<double> t_s;              // measured instants compared, s from reference_ns
   std::vector<double> measured, model;  // values at those instants (model interpolated)
+  std::size_t outside_model = 0;        // measured instants left out: beyond the model's span (clip_to_model)
 };
 
 // Compares `model` with `measured` on the measured instants with from_ns <= t <= to_ns
@@ -204,8 +205,10 @@ class PairAccumulator {
   // complete = false). Throws std::invalid_argument as compare_series.
   PairResult running(const metrics::CompareOptions& options) const;
   // Complete (final summary): all measured instants; those outside the model's span within one mean model
-  // step take the end value, farther ones are refused (compare_series, complete = true).
-  PairResult complete(const metrics::CompareOptions& options) const;
+  // step take the end value, farther ones are refused (compare_series, complete = true). With
+  // clip_to_model they are left out and counted instead: a live twin's states end at its last
+  // sensor sample, and a measured channel of the session may go on a little longer.
+  PairResult complete(const metrics::CompareOptions& options, bool clip_to_model = false) const;
   // Samples held until the other side catches up (memory bound check).
   std::size_t held_samples() const { return pending_.size() + before_.size() + model_.size(); }
 

@@ -341,7 +341,9 @@ void MonitorEngine::tick(Session& s, bool final_summary) {
     if (!p.refused.empty() || p.acc.measured_count() < 2 || p.acc.model_count() < 2) continue;
     try {
       const m::CompareOptions opt{p.config.normaliser};
-      const PairResult res = final_summary ? p.acc.complete(opt) : p.acc.running(opt);
+      // (A twin/state model is live: its states end at the twin's last sensor sample, so
+      // measured instants beyond them are left out and counted, not refused.)
+      const PairResult res = final_summary ? p.acc.complete(opt, !p.state_signal.empty()) : p.acc.running(opt);
       ValidationReport r;
       r.vehicle_id = s.catalog.vehicle_id;
       r.session_id = s.catalog.session_id;
@@ -351,6 +353,7 @@ void MonitorEngine::tick(Session& s, bool final_summary) {
       r.to_ns = res.to_ns;
       r.metrics = res.metrics;
       r.final_summary = final_summary;
+      r.outside_model = res.outside_model;
       validation_out_.push_back(std::move(r));
       ++s.counters.validation_reports;
       p.last_error.clear();
@@ -397,6 +400,7 @@ void MonitorEngine::end_session(Session& s, const std::string& reason) {
       pr.from_ns = r.from_ns;
       pr.to_ns = r.to_ns;
       j["validation"] = validation_json(pr);
+      if (r.outside_model > 0) j["validation"]["outside_model_span"] = r.outside_model;
     }
     if (!j.contains("validation") && !j.contains("refused")) {
       j["error"] = p.last_error.empty() ? "no data" : p.last_error;

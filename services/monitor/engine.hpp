@@ -76,6 +76,7 @@ struct ValidationReport {
   std::int64_t from_ns = 0, to_ns = 0;
   metrics::ValidationMetrics metrics;
   bool final_summary = false;
+  std::size_t outside_model = 0;  // measured instants beyond a live twin's states, left out
 };
 
 struct EngineCounters {

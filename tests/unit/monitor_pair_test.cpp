@@ -118,3 +118,25 @@ TEST(MonitorPairs, RunningUsesCoveredInstantsAndCompleteRefusesAShortModel) {
   EXPECT_EQ(part.from_ns, kT0 + 5'000'000'000);
   EXPECT_EQ(part.to_ns, kT0 + 6'000'000'000);
 }
+
+TEST(MonitorPairs, CompleteAgainstALiveTwinLeavesOutWhatItsStatesDoNotCover) {
+  // A live twin's states end at its last sensor sample; the measured channel goes on. The
+  // final summary compares the covered instants and counts the rest, instead of refusing.
+  TimedSeries meas, model;
+  series(meas, model);
+  TimedSeries half = model;
+  half.t_ns.resize(model.t_ns.size() / 2);
+  half.v.resize(model.v.size() / 2);
+  PairAccumulator acc(std::nullopt, std::nullopt, /*keep_series=*/false);
+  for (std::size_t i = 0; i < meas.t_ns.size(); ++i) acc.add_measured(meas.t_ns[i], meas.v[i]);
+  for (std::size_t i = 0; i < half.t_ns.size(); ++i) acc.add_model(half.t_ns[i], half.v[i]);
+  const m::CompareOptions opt{};
+  EXPECT_THROW(acc.complete(opt), std::invalid_argument);
+  const PairResult clipped = acc.complete(opt, /*clip_to_model=*/true);
+  const PairResult running = acc.running(opt);
+  EXPECT_GT(clipped.outside_model, meas.t_ns.size() / 3);
+  EXPECT_EQ(clipped.metrics.samples + clipped.outside_model, meas.t_ns.size());
+  // (The covered instants, and those within one model step of its ends.)
+  EXPECT_GE(clipped.metrics.samples, running.metrics.samples);
+  EXPECT_LE(clipped.metrics.samples, running.metrics.samples + 8);
+}
