@@ -25,13 +25,13 @@ void EstimateCsv::header(const observer::Filter& f) {
   if (force_)
     for (int c : z) out_ << ",force:" << m.coords[static_cast<size_t>(c)].name;
   if (chassis_)
-    for (const auto& n : chassis_->names()) out_ << ",chassis:" << n;
+    for (const auto& n : chassis_->names()) out_ << ",chassis:" << n << ",chassis:" << n << ".std";
   for (const auto& s : sensor_names_) out_ << ",innovation:" << s << ",innovation_std:" << s;
   out_ << ",nis,used,source_time_ns\n";
   header_ = true;
 }
 
-void EstimateCsv::row(const EngineUpdate& up, const observer::Filter& f) {
+void EstimateCsv::row(const EngineUpdate& up, observer::Filter& f) {
   if (!header_) header(f);
   const std::vector<observer::Measurement>& readings = up.readings;
   const observer::UpdateOutcome& u = up.outcome;
@@ -54,11 +54,14 @@ void EstimateCsv::row(const EngineUpdate& up, const observer::Filter& f) {
       std::snprintf(buf, sizeof buf, ",%.8g", f.applied_force()[c]);
       out_ << buf;
     }
-  if (chassis_)
-    for (double v : chassis_->read(e)) {
-      std::snprintf(buf, sizeof buf, ",%.9g", v);
+  if (chassis_) {
+    const std::vector<double> c = chassis_->read(e);
+    const std::vector<double> c_std = f.std_of([this](const mbs::Data& x) { return chassis_->read(x); });
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      std::snprintf(buf, sizeof buf, ",%.9g,%.6g", c[k], c_std[k]);
       out_ << buf;
     }
+  }
   // (The outcome lists the finite readings only, in order.)
   std::vector<double> innov(sensors_, std::nan("")), innov_std(sensors_, std::nan(""));
   for (size_t a = 0, used = 0; a < readings.size() && used < u.innovation.size(); ++a) {

@@ -1,8 +1,8 @@
 #pragma once
 // The estimate as CSV, a row per filter update: t; each state coordinate and its standard
 // deviation (z, then v: zd, and a: zdd with force estimation); the force estimate; the
-// chassis states; each sensor's innovation and its standard deviation (NaN where it did
-// not read); the update's NIS and readings used; the source time (ns, the session's clock,
+// chassis states, each with its standard deviation; each sensor's innovation and its
+// standard deviation (NaN where it did not read); the update's NIS and readings used; the source time (ns, the session's clock,
 // for comparisons against the session's other channels). twinctl estimate and twin-observer --out
 // write the same file, so the two compare column by column.
 #include <fstream>
@@ -22,7 +22,7 @@ class EstimateCsv {
   EstimateCsv(const std::string& path, const observer::Filter& f, const observer::ObserverConfig& cfg,
               const observer::ChassisStates* chassis);
   // The update's row (its NaN readings were not used, as the filter skips them).
-  void row(const EngineUpdate& up, const observer::Filter& f);
+  void row(const EngineUpdate& up, observer::Filter& f);
 
  private:
   void header(const observer::Filter& f);

@@ -154,14 +154,15 @@ int run_observer_service(const ObserverServiceOptions& o) {
   std::vector<twin::msg::Innovation> pending_innovations;
   Clock::time_point newest_arrival = Clock::now();
 
+  Eigen::VectorXd q_std, qd_std;
   const auto filter_total = [&] {
     double s = 0.0;
     for (const auto& [id, v] : twins) s += v.engine->counts().filter_seconds;
     return s;
   };
   const auto publish_state = [&](VehicleTwin& v, std::int64_t t_ns) {
-    const TwinEngine& e = *v.engine;
-    const observer::Filter& f = e.filter();
+    TwinEngine& e = *v.engine;
+    observer::Filter& f = e.filter();
     const mbs::Data& d = f.estimate();
     const mbs::Model& m = e.model();
     state_msg.vehicle_id(v.vehicle);
@@ -177,23 +178,16 @@ int run_observer_service(const ObserverServiceOptions& o) {
     }
     state_msg.q(std::vector<double>(d.q.data(), d.q.data() + m.nq));
     state_msg.qd(std::vector<double>(d.qd.data(), d.qd.data() + m.nq));
-    // Standard deviations of the state's coordinates (the filter's P); NaN for the
-    // dependent ones (they follow the state through the constraints).
-    std::vector<double> q_std(static_cast<std::size_t>(m.nq), std::nan("")), qd_std = q_std;
-    const auto& z = f.state_coordinates();
-    const int nz = f.state_coordinate_count();
-    const Eigen::MatrixXd& P = f.covariance();
-    for (int k = 0; k < nz; ++k) {
-      q_std[static_cast<std::size_t>(z[static_cast<std::size_t>(k)])] = std::sqrt(P(k, k));
-      qd_std[static_cast<std::size_t>(z[static_cast<std::size_t>(k)])] = std::sqrt(P(nz + k, nz + k));
-    }
-    state_msg.q_std(q_std);
-    state_msg.qd_std(qd_std);
+    // Standard deviations of every coordinate and velocity: the filter's P through R.
+    f.coordinate_std(q_std, qd_std);
+    state_msg.q_std(std::vector<double>(q_std.data(), q_std.data() + m.nq));
+    state_msg.qd_std(std::vector<double>(qd_std.data(), qd_std.data() + m.nq));
     auto& outs = state_msg.outputs();
     outs.clear();
     if (v.chassis) {
       const std::vector<double> c = v.chassis->read(d);
-      for (std::size_t k = 0; k < c.size(); ++k) outs.push_back(named(v.chassis->names()[k], c[k], std::nan(""), v.chassis->units()[k]));
+      const std::vector<double> c_std = f.std_of([&](const mbs::Data& x) { return v.chassis->read(x); });
+      for (std::size_t k = 0; k < c.size(); ++k) outs.push_back(named(v.chassis->names()[k], c[k], c_std[k], v.chassis->units()[k]));
     }
     state_msg.real_time_factor(snap.real_time_factor);
     const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
@@ -205,7 +199,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
   };
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
-    const observer::Filter& f = v.engine->filter();
+    observer::Filter& f = v.engine->filter();
     if (v.csv) v.csv->row(u, f);
     const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
     if (v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5) {

@@ -76,6 +76,8 @@ class TwinEngine {
   int advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update = {});
 
   const observer::Filter& filter() const { return *filter_; }
+  // (Non-const for the standard deviations of its state and outputs, which cache R.)
+  observer::Filter& filter() { return *filter_; }
   const mbs::Model& model() const { return *model_; }
   const observer::ObserverConfig& config() const { return cfg_; }
   bool started() const { return started_; }

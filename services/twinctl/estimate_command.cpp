@@ -369,7 +369,7 @@ int run_estimate(const EstimateOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   int last_percent = -1;
   engine.advance(true, [&](const EngineUpdate& up) {
-    const observer::Filter& filter = engine.filter();
+    observer::Filter& filter = engine.filter();
     if (!open_started) {
       od = engine.initial_state();
       apply_inputs(od.t, od);
@@ -500,9 +500,9 @@ void add_estimate_commands(CLI::App& app, int& exit_code) {
                              `filter.formulation: penalty`, dependent coordinates)
   v:<z>, v:<z>.std           its velocity
   a:<z>, a:<z>.std, force:<z>   with --fe: its acceleration, and the estimated generalized force on it
-  chassis:<state>            with `chassis:` in the observer file: forward, lateral, vertical velocity
+  chassis:<state>, .std      with `chassis:` in the observer file: forward, lateral, vertical velocity
                              (m/s), roll, pitch, yaw rate (rad/s), sideslip (rad); planar: forward and
-                             vertical velocity, pitch rate
+                             vertical velocity, pitch rate; each with its standard deviation (J P J^T)
   innovation:<sensor>, innovation_std:<sensor>   reading minus prediction, and sqrt(S_ii) (empty: no reading)
   nis, used                  NIS of the update and the measurements it applied
   source_time_ns             the update's time on the session's source clock (ns; for twinctl validate

@@ -142,6 +142,43 @@ TEST(ErrorEkf, NanMeasurementsAreSkippedAndCounted) {
   EXPECT_THROW(ekf.correct({{3, 0.01, 0.0}}), std::invalid_argument);
 }
 
+TEST(ErrorEkf, StandardDeviationsOfDependentCoordinatesAndOfFunctionsOfTheState) {
+  // The four-bar's one degree of freedom theta1: every coordinate's standard deviation is
+  // |dq/dtheta1| sigma(theta1), and std_of of a coordinate equals it; the independent one's
+  // is P's own; a velocity's is |dq/dtheta1| sigma(theta1 rate).
+  auto m = four_bar();
+  observer::SensorSpec s;
+  s.name = "crank";
+  s.kind = observer::SensorKind::encoder;
+  s.coordinate = "theta1";
+  s.sigma = 0.01;
+  observer::FilterOptions fo;
+  fo.integrator.formulation = mbs::Formulation::matrix_r;
+  observer::ErrorEkf ekf(m, {s}, fo);
+  Eigen::VectorXd sigma0(2);
+  sigma0 << 0.1, 0.2;
+  ekf.initialize(mbs::Data(*m), sigma0);
+  ekf.predict_to(0.01);
+  ekf.correct({{0, 0.01, ekf.estimate().q[m->coordinate_index("theta1")] + 0.005}});
+  Eigen::VectorXd q_std, qd_std;
+  ekf.coordinate_std(q_std, qd_std);
+  const int th = m->coordinate_index("theta1");
+  const Eigen::MatrixXd& P = ekf.covariance();
+  EXPECT_NEAR(q_std[th], std::sqrt(P(0, 0)), 1e-12);
+  EXPECT_NEAR(qd_std[th], std::sqrt(P(1, 1)), 1e-12);
+  for (int c = 0; c < m->nq; ++c) {
+    const std::vector<double> f = ekf.std_of([c](const mbs::Data& d) { return std::vector<double>{d.q[c], d.qd[c]}; });
+    EXPECT_NEAR(f[0], q_std[c], 1e-6 * std::max(1e-3, q_std[c])) << m->coords[static_cast<size_t>(c)].name;
+    EXPECT_NEAR(f[1], qd_std[c], 1e-6 * std::max(1e-3, qd_std[c])) << m->coords[static_cast<size_t>(c)].name;
+  }
+  // A dependent coordinate moves with theta1 (a point of the coupler), so it has a
+  // standard deviation of its own, not NaN or zero.
+  int dependent_moving = 0;
+  for (int c = 0; c < m->nq; ++c)
+    if (c != th && q_std[c] > 1e-6) ++dependent_moving;
+  EXPECT_GE(dependent_moving, 2);
+}
+
 TEST(ErrorEkf, RefusesAFormulationWithoutIndependentCoordinates) {
   auto m = four_bar();
   observer::FilterOptions fo;

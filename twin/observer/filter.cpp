@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -292,6 +293,83 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
     problem_ = "t = " + std::to_string(d_.t) + " s: " + why;
   }
   return last_;
+}
+
+}  // namespace twin::observer
+
+namespace twin::observer {
+
+const Eigen::MatrixXd& Filter::state_directions() {
+  const Eigen::Index n = model_->nq;
+  if (dependent_) {
+    directions_ = Eigen::MatrixXd::Identity(n, n);
+    return directions_;
+  }
+  // The errorEKF keeps R of its last linearization (at the predicted state, one step
+  // before: first-order close); the others take it at the estimate.
+  if (const Eigen::MatrixXd* R = estimate_basis(); R && R->rows() == n && R->cols() == nz_) {
+    directions_ = *R;
+    return directions_;
+  }
+  if (!basis_integ_) {
+    // (A matrix-R filter without its own R, the EKF or a sigma-point filter: a matrix-R
+    // integrator of the same model gives R at the estimate, as in dependent coordinates.)
+    mbs::IntegratorOptions o = options_.integrator;
+    o.formulation = mbs::Formulation::matrix_r;
+    basis_integ_ = mbs::make_integrator(model_, o);
+    basis_scratch_ = d_;
+    basis_integ_->initialize(basis_scratch_);
+  }
+  if (basis_integ_->independent() != coords_) {
+    // (Its QR at this state chose other independent coordinates than the filter's at its
+    // start: its R would not be dq/dz of this state. Unknown: NaN.)
+    directions_ = Eigen::MatrixXd::Constant(n, nz_, std::numeric_limits<double>::quiet_NaN());
+    return directions_;
+  }
+  directions_ = tangent_basis(d_);
+  return directions_;
+}
+
+void Filter::coordinate_std(Eigen::VectorXd& q_std, Eigen::VectorXd& qd_std) {
+  const Eigen::MatrixXd& T = state_directions();
+  const Eigen::Index n = nz_;
+  const auto diag = [&](Eigen::Index block) {
+    const Eigen::MatrixXd TP = T * P_.block(block * n, block * n, n, n);
+    return (TP.cwiseProduct(T)).rowwise().sum().cwiseMax(0.0).cwiseSqrt().eval();
+  };
+  q_std = diag(0);
+  qd_std = diag(1);
+}
+
+std::vector<double> Filter::std_of(const std::function<std::vector<double>(const mbs::Data&)>& f) {
+  const Eigen::MatrixXd& T = state_directions();
+  const Eigen::Index n = nz_;
+  const std::vector<double> f0 = f(d_);
+  const auto m = static_cast<Eigen::Index>(f0.size());
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, 2 * n);
+  std_scratch_ = d_;
+  // Central differences along each direction, a step of 1e-6 of the coordinates' and the
+  // velocities' scale: truncation ~1e-12 relative, far below any standard deviation.
+  const double sq = 1e-6 * std::max(1.0, d_.q.lpNorm<Eigen::Infinity>());
+  const double sv = 1e-6 * std::max(1.0, d_.qd.lpNorm<Eigen::Infinity>());
+  for (Eigen::Index k = 0; k < n; ++k) {
+    for (int block = 0; block < 2; ++block) {
+      Eigen::VectorXd& x = block == 0 ? std_scratch_.q : std_scratch_.qd;
+      const Eigen::VectorXd& x0 = block == 0 ? d_.q : d_.qd;
+      const double h = block == 0 ? sq : sv;
+      x = x0 + h * T.col(k);
+      const std::vector<double> up = f(std_scratch_);
+      x = x0 - h * T.col(k);
+      const std::vector<double> down = f(std_scratch_);
+      x = x0;
+      for (Eigen::Index i = 0; i < m; ++i)
+        J(i, block * n + k) = (up[static_cast<std::size_t>(i)] - down[static_cast<std::size_t>(i)]) / (2.0 * h);
+    }
+  }
+  const Eigen::MatrixXd JP = J * P_.topLeftCorner(2 * n, 2 * n);
+  std::vector<double> out(static_cast<std::size_t>(m));
+  for (Eigen::Index i = 0; i < m; ++i) out[static_cast<std::size_t>(i)] = std::sqrt(std::max(0.0, JP.row(i).dot(J.row(i))));
+  return out;
 }
 
 }  // namespace twin::observer

@@ -135,6 +135,16 @@ class Filter {
   bool force_estimation() const { return order_ == 3; }
   const mbs::Model& model() const { return *model_; }
 
+  // Standard deviations at the estimate of every coordinate and velocity (nq each): the
+  // state's covariance carried by T = dq/dx, diag(T P T^T). Matrix-R: positions through
+  // R = dq/dz, velocities through R on zd (their first-order dependence on the positions,
+  // V dz, left out); dependent coordinates: P's own diagonal.
+  void coordinate_std(Eigen::VectorXd& q_std, Eigen::VectorXd& qd_std);
+  // Standard deviations of f(estimate) (m values), J P J^T with J by central differences of
+  // f along the state's directions (each column of R on q and on qd). The estimate is not
+  // changed; f must not keep the perturbed states.
+  std::vector<double> std_of(const std::function<std::vector<double>(const mbs::Data&)>& f);
+
  protected:
   // Throws std::invalid_argument on a sensor that does not fit the model, or on a
   // formulation the filter does not run on (penalty: only where dependent_ok).
@@ -193,6 +203,11 @@ class Filter {
   // Dependent coordinates: R = dq/dz at a state (nq x nz) from the matrix-R integrator.
   const Eigen::MatrixXd& tangent_basis(const mbs::Data& d);
   void add_violation(const Eigen::MatrixXd& R, Eigen::MatrixXd& P);
+  // dq/dx_k for the state's coordinates (R at the estimate; identity columns in dependent
+  // coordinates), for coordinate_std and std_of.
+  const Eigen::MatrixXd& state_directions();
+  Eigen::MatrixXd directions_;
+  mbs::Data std_scratch_;
   bool reads_accelerations_ = false;  // some sensor is an accelerometer
   int order_ = 2;  // state blocks: z, zd (and zdd with force estimation)
 
