@@ -45,19 +45,4 @@ sleep 1
 timeout 120 "$TWIN_BIN/twin-ingest" "$session" --speed max --wait-subscribers 1 --wait-timeout 30 \
   > "$out/ingest.log" 2>&1 || { cat "$out/ingest.log"; fail "twin-ingest exited $?"; }
 wait_bounded "$twin" 120 twin-observer || fail "twin-observer exited $?"
-python3 - "$out/live.csv" "$out/f1tenth_imu.csv" <<'PY' || fail "live and offline estimates differ"
-import csv, math, sys
-live = list(csv.reader(open(sys.argv[1]))); off = list(csv.reader(open(sys.argv[2])))
-assert live[0] == off[0], "headers differ"
-print(f"rows: live {len(live) - 1}, offline {len(off) - 1}")
-assert len(live) == len(off), "row counts differ"
-worst, where = 0.0, ""
-for r, (a, b) in enumerate(zip(live[1:], off[1:]), 1):
-    for h, x, y in zip(live[0], a, b):
-        x, y = float(x), float(y)
-        if math.isnan(x) and math.isnan(y): continue
-        d = abs(x - y) / max(1.0, abs(y))
-        if d > worst: worst, where = d, f"row {r} column {h}: {x} against {y}"
-print(f"largest difference {worst:.3g} ({where})")
-sys.exit(0 if worst <= 1e-9 else 1)
-PY
+python3 "$root/tests/system/compare_estimates.py" "$out/live.csv" "$out/f1tenth_imu.csv" || fail "live and offline estimates differ"

@@ -40,23 +40,7 @@ live_offline() {
     --session "$out/$name/session.yaml" --observer "$obs" --out "$out/$name.offline.csv" --quiet
   # Row by row, every column: the same times; values within 1e-9 of their scale (both run
   # the same engine on the same doubles).
-  python3 - "$out/$name.live.csv" "$out/$name.offline.csv" <<'PY' || fail "$name: live and offline estimates differ"
-import csv, math, sys
-live = list(csv.reader(open(sys.argv[1]))); off = list(csv.reader(open(sys.argv[2])))
-assert live[0] == off[0], "headers differ"
-print(f"rows: live {len(live) - 1}, offline {len(off) - 1}")
-assert len(live) == len(off), "row counts differ"
-worst, where = 0.0, ""
-for r, (a, b) in enumerate(zip(live[1:], off[1:]), 1):
-    assert a[0] == b[0], f"row {r}: t {a[0]} against {b[0]}"
-    for h, x, y in zip(live[0][1:], a[1:], b[1:]):
-        x, y = float(x), float(y)
-        if math.isnan(x) and math.isnan(y): continue
-        d = abs(x - y) / max(1.0, abs(y))
-        if d > worst: worst, where = d, f"row {r} column {h}: {x} against {y}"
-print(f"largest difference {worst:.3g} ({where})")
-sys.exit(0 if worst <= 1e-9 else 1)
-PY
+  python3 "$root/tests/system/compare_estimates.py" "$out/$name.live.csv" "$out/$name.offline.csv" || fail "$name: live and offline estimates differ"
 }
 
 live_offline car "$model" "$obs" "--set bodies.chassis.mass=913" \

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "twin/models/model_file.hpp"
 #include "twin/observer/error_ekf.hpp"
@@ -117,8 +118,10 @@ TEST(Sensors, BadSpecsNameTheSensorAndField) {
   EXPECT_THROW(observer::Sensor(*m, s), std::invalid_argument);
 }
 
-TEST(ErrorEkf, NanMeasurementsAreSkippedAndCounted) {
-  auto m = four_bar();
+// The four-bar's errorEKF with its crank encoder (sigma 0.01 rad), started at the model's
+// initial state with these standard deviations of theta1 and its rate.
+std::unique_ptr<observer::ErrorEkf> crank_encoder_ekf(const std::shared_ptr<const mbs::Model>& m, double sigma_theta,
+                                                     double sigma_rate) {
   observer::SensorSpec s;
   s.name = "crank";
   s.kind = observer::SensorKind::encoder;
@@ -126,10 +129,17 @@ TEST(ErrorEkf, NanMeasurementsAreSkippedAndCounted) {
   s.sigma = 0.01;
   observer::FilterOptions fo;
   fo.integrator.formulation = mbs::Formulation::matrix_r;
-  observer::ErrorEkf ekf(m, {s}, fo);
+  auto ekf = std::make_unique<observer::ErrorEkf>(m, std::vector<observer::SensorSpec>{s}, fo);
   Eigen::VectorXd sigma0(2);
-  sigma0 << 0.1, 0.1;
-  ekf.initialize(mbs::Data(*m), sigma0);
+  sigma0 << sigma_theta, sigma_rate;
+  ekf->initialize(mbs::Data(*m), sigma0);
+  return ekf;
+}
+
+TEST(ErrorEkf, NanMeasurementsAreSkippedAndCounted) {
+  auto m = four_bar();
+  auto owned = crank_encoder_ekf(m, 0.1, 0.1);
+  observer::ErrorEkf& ekf = *owned;
   ekf.predict_to(0.01);
   const Eigen::MatrixXd before = ekf.covariance();
   ekf.correct({{0, 0.01, std::numeric_limits<double>::quiet_NaN()}});
@@ -147,17 +157,8 @@ TEST(ErrorEkf, StandardDeviationsOfDependentCoordinatesAndOfFunctionsOfTheState)
   // |dq/dtheta1| sigma(theta1), and std_of of a coordinate equals it; the independent one's
   // is P's own; a velocity's is |dq/dtheta1| sigma(theta1 rate).
   auto m = four_bar();
-  observer::SensorSpec s;
-  s.name = "crank";
-  s.kind = observer::SensorKind::encoder;
-  s.coordinate = "theta1";
-  s.sigma = 0.01;
-  observer::FilterOptions fo;
-  fo.integrator.formulation = mbs::Formulation::matrix_r;
-  observer::ErrorEkf ekf(m, {s}, fo);
-  Eigen::VectorXd sigma0(2);
-  sigma0 << 0.1, 0.2;
-  ekf.initialize(mbs::Data(*m), sigma0);
+  auto owned = crank_encoder_ekf(m, 0.1, 0.2);
+  observer::ErrorEkf& ekf = *owned;
   ekf.predict_to(0.01);
   ekf.correct({{0, 0.01, ekf.estimate().q[m->coordinate_index("theta1")] + 0.005}});
   Eigen::VectorXd q_std, qd_std;
