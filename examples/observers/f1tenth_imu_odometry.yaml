@@ -9,7 +9,7 @@ format: twin-observer/1
 description: 1/10-scale car, ESC speed odometry (30 Hz), VESC IMU (yaw rate, forward and lateral acceleration, 30 Hz), steering and ESC speed commands
 filter:
   kind: errorekf
-  dt: 0.002                  # s
+  dt: 0.001                  # s (at 2 ms a prediction of DS2 stalled at 150 s, Newton 2.6e-9 short of its tolerance, and 649 failed after it)
   # Plant noise, (unit/s^2)^2 s. The chassis's translation and heading follow the tires
   # (0.3: at 1 to 10 the IMU's vibration let the forward speed wander, DS1 speed RMSE 0.74
   # -> 0.83 m/s, and with the odometry the chassis slid off its wheels); the height and
