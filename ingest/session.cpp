@@ -30,6 +30,15 @@
 
 namespace twin::ingest {
 
+std::uint32_t bywire_field(const std::string& role) {
+  if (role == "steering_angle") return kSteering;
+  if (role == "throttle") return kThrottle;
+  if (role == "brake_pressure") return kBrake;
+  if (role == "speed_command") return kSpeed;
+  return 0;
+}
+
+
 std::int64_t ChannelBatch::last_time_ns() const {
   if (!times_ns.empty()) return times_ns.back();
   if (period_ps > 0 && !values.empty()) {
@@ -555,10 +564,7 @@ SessionReader::SessionReader(const Manifest& manifest, Diagnostics& diagnostics)
       slot.column = k;
       slot.gain = c.gain;
       slot.bias = c.bias;
-      if (c.bywire_role == "steering_angle") slot.role = kSteering;
-      else if (c.bywire_role == "throttle") slot.role = kThrottle;
-      else if (c.bywire_role == "brake_pressure") slot.role = kBrake;
-      else if (c.bywire_role == "speed_command") slot.role = kSpeed;
+      slot.role = bywire_field(c.bywire_role);
       if (slot.role != 0) {
         s.bywire.push_back(slot);
       } else {

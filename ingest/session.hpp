@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 #include <variant>
 #include <vector>
 
@@ -30,6 +31,9 @@ struct ChannelBatch {
 
 // Bits of ByWireSample::present (and of the IDL's ByWireCommand.present).
 enum ByWireField : std::uint32_t { kSteering = 1, kThrottle = 2, kBrake = 4, kSpeed = 8 };
+// The field of a manifest's or catalog's by-wire role (steering_angle, throttle,
+// brake_pressure, speed_command); 0 for any other string.
+std::uint32_t bywire_field(const std::string& role);
 
 struct ByWireSample {
   std::int64_t time_ns = 0;

@@ -45,18 +45,6 @@ std::vector<TwinEngine::Silence> TwinEngine::silent_sensors() const {
   return out;
 }
 
-namespace {
-
-// The ByWireCommand field bit of a catalog role (ingest/session.hpp, bywire.idl).
-std::uint32_t role_bit(const std::string& role) {
-  if (role == "steering_angle") return ingest::kSteering;
-  if (role == "throttle") return ingest::kThrottle;
-  if (role == "brake_pressure") return ingest::kBrake;
-  if (role == "speed_command") return ingest::kSpeed;
-  return 0;
-}
-
-}  // namespace
 
 void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names, const std::string& session,
                               const std::map<std::uint32_t, std::string>& bywire_roles) {
@@ -81,8 +69,8 @@ void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names,
   for (std::size_t i = 0; i < inputs.size(); ++i) {
     const std::uint32_t c = find(inputs[i], "model input '" + model_->inputs[i].name + "'");
     const auto role = bywire_roles.find(c);
-    if (role != bywire_roles.end() && role_bit(role->second) != 0)
-      role_input_.push_back({role_bit(role->second), static_cast<int>(i)});
+    if (role != bywire_roles.end() && ingest::bywire_field(role->second) != 0)
+      role_input_.push_back({ingest::bywire_field(role->second), static_cast<int>(i)});
     else
       input_of_[c] = static_cast<int>(i);
   }
@@ -100,11 +88,6 @@ void TwinEngine::add_bywire(const ingest::ByWireSample& c) {
     used = true;
   }
   if (used) ++counts_.bywire;
-}
-
-int TwinEngine::input_of_channel(std::uint32_t channel) const {
-  const auto it = input_of_.find(channel);
-  return it == input_of_.end() ? -1 : it->second;
 }
 
 bool TwinEngine::add(std::uint32_t channel, std::int64_t t_ns, double value) {

@@ -92,8 +92,6 @@ class TwinEngine {
   };
   std::vector<Silence> silent_sensors() const;
   std::int64_t last_applied_ns() const { return last_applied_ns_; }
-  // The model input each channel drives (set_channels), for a caller that routes by-wire.
-  int input_of_channel(std::uint32_t channel) const;
   // The model's inputs as the filter sees them (for an open-loop run beside it).
   const LiveInputs& inputs() const { return inputs_; }
   const std::string& last_problem() const { return problem_; }
