@@ -7,8 +7,8 @@
 namespace twin::services {
 
 EstimateCsv::EstimateCsv(const std::string& path, const observer::Filter& f, const observer::ObserverConfig& cfg,
-                         const observer::ChassisStates* chassis)
-    : out_(path), chassis_(chassis), sensors_(cfg.sensors.size()), force_(f.force_estimation()) {
+                         const observer::StateOutputs* outputs)
+    : out_(path), outputs_(outputs), sensors_(cfg.sensors.size()), force_(f.force_estimation()) {
   if (!out_) throw std::runtime_error("cannot write " + path);
   for (const auto& s : cfg.sensors) sensor_names_.push_back(s.spec.name);
 }
@@ -24,14 +24,14 @@ void EstimateCsv::header(const observer::Filter& f) {
     for (int c : z) out_ << "," << blocks[b] << m.coords[static_cast<size_t>(c)].name << "," << blocks[b] << m.coords[static_cast<size_t>(c)].name << ".std";
   if (force_)
     for (int c : z) out_ << ",force:" << m.coords[static_cast<size_t>(c)].name;
-  if (chassis_)
-    for (const auto& n : chassis_->names()) out_ << ",chassis:" << n << ",chassis:" << n << ".std";
+  if (outputs_)
+    for (const auto& n : outputs_->csv_names()) out_ << "," << n << "," << n << ".std";
   for (const auto& s : sensor_names_) out_ << ",innovation:" << s << ",innovation_std:" << s;
   out_ << ",nis,used,source_time_ns\n";
   header_ = true;
 }
 
-void EstimateCsv::row(const EngineUpdate& up, observer::Filter& f) {
+void EstimateCsv::row(const EngineUpdate& up, observer::Filter& f, const observer::StateOutputs::Values* outputs) {
   if (!header_) header(f);
   const std::vector<observer::Measurement>& readings = up.readings;
   const observer::UpdateOutcome& u = up.outcome;
@@ -54,11 +54,11 @@ void EstimateCsv::row(const EngineUpdate& up, observer::Filter& f) {
       std::snprintf(buf, sizeof buf, ",%.8g", f.applied_force()[c]);
       out_ << buf;
     }
-  if (chassis_) {
-    const std::vector<double> c = chassis_->read(e);
-    const std::vector<double> c_std = f.std_of([this](const mbs::Data& x) { return chassis_->read(x); });
-    for (std::size_t k = 0; k < c.size(); ++k) {
-      std::snprintf(buf, sizeof buf, ",%.9g,%.6g", c[k], c_std[k]);
+  if (outputs_) {
+    if (!outputs || outputs->value.size() != outputs_->size())
+      throw std::logic_error("EstimateCsv::row: the outputs' values are not those of the file's outputs");
+    for (std::size_t k = 0; k < outputs->value.size(); ++k) {
+      std::snprintf(buf, sizeof buf, ",%.9g,%.6g", outputs->value[k], outputs->std[k]);
       out_ << buf;
     }
   }

@@ -31,7 +31,7 @@
 #include "services/observer/estimate_csv.hpp"
 #include "services/observer/observer_service.hpp"
 #include "services/observer/twin_engine.hpp"
-#include "twin/observer/chassis_states.hpp"
+#include "twin/observer/state_outputs.hpp"
 
 namespace twin::services {
 
@@ -45,7 +45,8 @@ constexpr std::size_t kPendingBatches = 100000;
 struct VehicleTwin {
   std::string vehicle, session;
   std::unique_ptr<TwinEngine> engine;
-  std::unique_ptr<observer::ChassisStates> chassis;
+  std::unique_ptr<observer::StateOutputs> outputs;  // chassis states, model outputs, tire forces, spring travel
+  observer::StateOutputs::Values values;             // at the last update (on_update)
   std::unique_ptr<EstimateCsv> csv;
   std::uint64_t seq_state = 0, seq_innovation = 0;
   std::int64_t last_state_ns = INT64_MIN;
@@ -79,6 +80,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
     eo.inputs = parse_input_hold(o.inputs);
     eo.filter = o.filter;
     TwinEngine probe(model, cfg, eo);  // (the filter and inputs build: refused here, not per vehicle)
+    observer::StateOutputs probe_outputs(probe.model(), cfg.chassis);
+    spdlog::info("twin/state carries {} outputs besides the coordinates", probe_outputs.size());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 2;
@@ -184,11 +187,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
     state_msg.qd_std(std::vector<double>(qd_std.data(), qd_std.data() + m.nq));
     auto& outs = state_msg.outputs();
     outs.clear();
-    if (v.chassis) {
-      const std::vector<double> c = v.chassis->read(d);
-      const std::vector<double> c_std = f.std_of([&](const mbs::Data& x) { return v.chassis->read(x); });
-      for (std::size_t k = 0; k < c.size(); ++k) outs.push_back(named(v.chassis->names()[k], c[k], c_std[k], v.chassis->units()[k]));
-    }
+    for (std::size_t k = 0; k < v.values.value.size(); ++k)
+      outs.push_back(named(v.outputs->names()[k], v.values.value[k], v.values.std[k], v.outputs->units()[k]));
     state_msg.real_time_factor(snap.real_time_factor);
     const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
     state_msg.latency_ms(latency);
@@ -200,9 +200,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     observer::Filter& f = v.engine->filter();
-    if (v.csv) v.csv->row(u, f);
     const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
-    if (v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5) {
+    const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
+    // The outputs and their standard deviations, once for the CSV row and the state.
+    if (publish || v.csv) v.outputs->evaluate(f, v.values);
+    if (v.csv) v.csv->row(u, f, &v.values);
+    if (publish) {
       publish_state(v, u.t_ns);
       v.last_state_ns = u.t_ns;
     }
@@ -330,8 +333,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
       if (ch.bywire_role().size() > 0) roles[ch.channel_id()] = ch.bywire_role();
     }
     v.engine->set_channels(names, session, roles);
-    if (!cfg.chassis.empty()) v.chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
-    if (!o.out.empty()) v.csv = std::make_unique<EstimateCsv>(o.out, v.engine->filter(), cfg, v.chassis.get());
+    v.outputs = std::make_unique<observer::StateOutputs>(v.engine->model(), cfg.chassis);
+    if (!o.out.empty()) v.csv = std::make_unique<EstimateCsv>(o.out, v.engine->filter(), cfg, v.outputs.get());
     spdlog::info("vehicle '{}', session '{}': {} channels, filter {}", vehicle, session, names.size(), v.engine->filter().name());
     twins[vehicle] = std::move(v);
     return true;

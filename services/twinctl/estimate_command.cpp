@@ -23,7 +23,7 @@
 #include "ingest/units.hpp"
 #include "twin/models/input_table.hpp"
 #include "twin/models/model_file.hpp"
-#include "twin/observer/chassis_states.hpp"
+#include "twin/observer/state_outputs.hpp"
 #include "twin/observer/config.hpp"
 #include "twin/observer/scenario.hpp"
 
@@ -70,6 +70,14 @@ std::string quantity_of_coordinate(const mbs::Model& m, int c, bool rate) {
   return angle ? "angle" : "position";
 }
 
+// The session channel of the truth of output k: truth.chassis.forward_velocity,
+// truth.out.tire_fl.Fz (its CSV column with the colon a dot).
+std::string truth_channel(const observer::StateOutputs& outputs, std::size_t k) {
+  std::string n = "truth." + outputs.csv_names()[k];
+  n[n.find(':')] = '.';
+  return n;
+}
+
 // twinctl observer-session
 int run_observer_session(const SessionOptions& o) {
   namespace fs = std::filesystem;
@@ -88,8 +96,12 @@ int run_observer_session(const SessionOptions& o) {
   }
   observer::InputFunction input_fn;
   if (!inputs.empty()) input_fn = [&inputs](double t, mbs::Data& d) { inputs.evaluate(t, d); };
-  std::unique_ptr<observer::ChassisStates> chassis;
-  if (!cfg.chassis.empty()) chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
+  const observer::StateOutputs outputs(*model, cfg.chassis);
+  // The truth of each output whose unit a session names (not unit-vector rates, 1/s).
+  std::vector<std::size_t> truth_outputs;
+  for (std::size_t k = 0; k < outputs.size(); ++k)
+    if (ingest::find_unit(outputs.units()[k])) truth_outputs.push_back(k);
+  const auto truth_name = [&outputs](std::size_t k) { return truth_channel(outputs, k); };
   const observer::TruthRun tr = observer::simulate_truth(model, specs, observer::filter_options(cfg, *model).integrator, dt, o.duration, o.every, o.seed, pn, input_fn);
   fs::create_directories(o.out);
   const std::vector<std::string> in_channels = observer::input_channels(cfg, *model);
@@ -171,8 +183,7 @@ int run_observer_session(const SessionOptions& o) {
     std::ofstream f(fs::path(o.out) / "truth.csv");
     f << "t";
     for (int c : z) f << ",truth." << model->coords[static_cast<size_t>(c)].name << ",truth." << model->coords[static_cast<size_t>(c)].name << ".rate";
-    if (chassis)
-      for (const auto& n : chassis->names()) f << ",truth.chassis." << n;
+    for (std::size_t k : truth_outputs) f << "," << truth_name(k);
     f << "\n";
     char buf[64];
     mbs::Data state(*model);
@@ -183,11 +194,11 @@ int run_observer_session(const SessionOptions& o) {
         std::snprintf(buf, sizeof buf, ",%.17g,%.17g", tr.q[i][c], tr.qd[i][c]);
         f << buf;
       }
-      if (chassis) {
-        state.q = tr.q[i];
-        state.qd = tr.qd[i];
-        for (double v : chassis->read(state)) {
-          std::snprintf(buf, sizeof buf, ",%.17g", v);
+      if (!truth_outputs.empty()) {
+        tr.state_at(i, state);
+        const std::vector<double> v = outputs.read(state);
+        for (std::size_t k : truth_outputs) {
+          std::snprintf(buf, sizeof buf, ",%.17g", v[k]);
           f << buf;
         }
       }
@@ -222,13 +233,14 @@ int run_observer_session(const SessionOptions& o) {
         f << "      - {name: " << n << ", column: " << n << ", quantity: " << quantity_of_coordinate(*model, c, rate)
           << ", unit: " << unit_of_coordinate(*model, c, rate) << ", note: \"the simulated truth\"}\n";
       }
-    if (chassis)
-      for (size_t k = 0; k < chassis->names().size(); ++k) {
-        const std::string& u = chassis->units()[k];
-        const std::string q = u == "m/s" ? "velocity" : u == "rad/s" ? "angular_velocity" : "angle";
-        f << "      - {name: truth.chassis." << chassis->names()[k] << ", column: truth.chassis." << chassis->names()[k]
-          << ", quantity: " << q << ", unit: " << u << ", body: " << chassis->body() << ", note: \"the simulated truth\"}\n";
-      }
+    for (std::size_t k : truth_outputs) {
+      const std::string& u = outputs.units()[k];
+      const std::string n = truth_name(k);
+      // (Every unit's dimension is also a quantity's name: velocity, angle, force, length...)
+      f << "      - {name: " << n << ", column: " << n << ", quantity: " << ingest::find_unit(u)->dimension << ", unit: \"" << u << "\"";
+      if (outputs.chassis() && k < outputs.chassis()->names().size()) f << ", body: " << outputs.chassis()->body();
+      f << ", note: \"the simulated truth\"}\n";
+    }
     if (!inputs.empty()) {
       f << "  - name: bywire\n    type: csv\n    path: bywire.csv\n    time: {column: t}\n    channels:\n";
       for (size_t i = 0; i < in_channels.size(); ++i) {
@@ -286,17 +298,23 @@ int run_estimate(const EstimateOptions& o) {
     if (!t.velocity.empty()) tt.vel = find_channel(t.velocity, "the truth of '" + t.coordinate + "'");
     truth.push_back(tt);
   }
-  // Chassis velocities, rates and sideslip, and their truth channels when the session has them.
-  std::unique_ptr<observer::ChassisStates> chassis;
-  std::map<std::uint32_t, size_t> chassis_truth;  // channel -> index in chassis->names()
-  std::uint32_t chassis_forward = UINT32_MAX;       // the truth of the forward velocity
-  if (!cfg.chassis.empty()) {
-    chassis = std::make_unique<observer::ChassisStates>(*model, cfg.chassis);
-    for (size_t k = 0; k < chassis->names().size(); ++k) {
-      const auto it = channel_id.find("truth.chassis." + chassis->names()[k]);
-      if (it != channel_id.end()) chassis_truth[it->second] = k;
-      if (it != channel_id.end() && chassis->names()[k] == "forward_velocity") chassis_forward = it->second;
-    }
+  // The state's outputs (chassis states, model outputs, tire forces, spring travel), and
+  // their truth channels when the session has them.
+  const observer::StateOutputs outputs(engine.model(), cfg.chassis);
+  const std::size_t n_chassis = outputs.chassis() ? outputs.chassis()->names().size() : 0;
+  std::map<std::uint32_t, size_t> output_truth;  // channel -> index in outputs.names()
+  std::uint32_t chassis_forward = UINT32_MAX;      // the truth of the forward velocity
+  std::vector<bool> while_moving(outputs.size());  // slips: compared while the truth moves
+  for (size_t k = 0; k < outputs.size(); ++k) {
+    const std::string& name = outputs.names()[k];
+    const auto ends = [&name](const std::string& tail) {
+      return name.size() >= tail.size() && name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+    };
+    while_moving[k] = (k < n_chassis && name == "sideslip") || ends(".slip_ratio") || ends(".slip_angle");
+    const auto it = channel_id.find(truth_channel(outputs, k));
+    if (it == channel_id.end()) continue;
+    output_truth[it->second] = k;
+    if (k < n_chassis && outputs.names()[k] == "forward_velocity") chassis_forward = it->second;
   }
   // The whole session, in source time, into the engine.
   ingest::Diagnostics diagnostics;
@@ -312,7 +330,7 @@ int run_estimate(const EstimateOptions& o) {
       }
       const auto& b = std::get<ingest::ChannelBatch>(ev.data);
       const bool sensor = sensor_channels.count(b.channel) > 0;
-      bool is_truth = chassis_truth.count(b.channel) > 0;
+      bool is_truth = output_truth.count(b.channel) > 0;
       for (const auto& t : truth) is_truth = is_truth || t.pos == b.channel || t.vel == b.channel;
       for (size_t k = 0; k < b.values.size(); ++k) {
         const std::int64_t t = b.time_at(k);
@@ -352,7 +370,8 @@ int run_estimate(const EstimateOptions& o) {
     long n = 0, n_open = 0;
   };
   std::map<int, Errors> pos_errors, vel_errors;  // by coordinate
-  std::vector<Errors> chassis_errors(chassis ? chassis->names().size() : 0);
+  std::vector<Errors> output_errors(outputs.size());
+  observer::StateOutputs::Values values;
   auto accumulate = [&](std::uint32_t channel, std::int64_t t, double estimate, double open_loop, Errors& e) {
     if (channel == UINT32_MAX) return;
     const auto& m = truth_values[channel];
@@ -374,7 +393,7 @@ int run_estimate(const EstimateOptions& o) {
       od = engine.initial_state();
       apply_inputs(od.t, od);
       open->initialize(od);
-      csv = std::make_unique<EstimateCsv>(o.out, filter, cfg, chassis.get());
+      csv = std::make_unique<EstimateCsv>(o.out, filter, cfg, &outputs);
       open_started = true;
     }
     while (!open_stalled && up.t - od.t > 1e-9) {
@@ -393,20 +412,22 @@ int run_estimate(const EstimateOptions& o) {
     const observer::UpdateOutcome& u = up.outcome;
     nis_sum += u.nis;
     nis_dof += u.used;
-    csv->row(up, filter);
+    outputs.evaluate(filter, values);
+    csv->row(up, filter, &values);
     const auto& e = filter.estimate();
-    if (chassis) {
-      const std::vector<double> est = chassis->read(e), open_loop = chassis->read(od);
-      // Against the truth; the sideslip only while the truth moves at more than 1 m/s (at
-      // rest it is not defined).
-      for (const auto& [channel, k] : chassis_truth) {
-        if (chassis->names()[k] == "sideslip") {
+    if (!output_truth.empty()) {
+      const std::vector<double>& est = values.value;
+      const std::vector<double> open_loop = outputs.read(od);
+      // Against the truth; the sideslip and the tires' slips only while the truth moves at
+      // more than 1 m/s (at rest they are not defined).
+      for (const auto& [channel, k] : output_truth) {
+        if (while_moving[k]) {
           if (chassis_forward == UINT32_MAX) continue;
           const auto& forward = truth_values[chassis_forward];
           const auto it = forward.find(up.t_ns);
           if (it == forward.end() || std::abs(it->second) < 1.0) continue;
         }
-        accumulate(channel, up.t_ns, est[k], open_loop[k], chassis_errors[k]);
+        accumulate(channel, up.t_ns, est[k], open_loop[k], output_errors[k]);
       }
     }
     ++rows;
@@ -462,11 +483,12 @@ int run_estimate(const EstimateOptions& o) {
       j["rmse"][name][key] = std::sqrt(e.filter / static_cast<double>(e.n));
       if (e.n_open > 0) j["open_loop_rmse"][name][key] = std::sqrt(e.open / static_cast<double>(e.n_open));
     }
-  for (size_t k = 0; k < chassis_errors.size(); ++k) {
-    const Errors& e = chassis_errors[k];
+  for (size_t k = 0; k < output_errors.size(); ++k) {
+    const Errors& e = output_errors[k];
     if (e.n == 0) continue;
-    j["chassis_rmse"][chassis->names()[k]] = std::sqrt(e.filter / static_cast<double>(e.n));
-    if (e.n_open > 0) j["chassis_open_loop_rmse"][chassis->names()[k]] = std::sqrt(e.open / static_cast<double>(e.n_open));
+    const std::string group = k < n_chassis ? "chassis" : "output";
+    j[group + "_rmse"][outputs.names()[k]] = std::sqrt(e.filter / static_cast<double>(e.n));
+    if (e.n_open > 0) j[group + "_open_loop_rmse"][outputs.names()[k]] = std::sqrt(e.open / static_cast<double>(e.n_open));
   }
   if (open_stalled) {
     j["open_loop_stopped_at"] = open_stalled_at;
@@ -503,6 +525,10 @@ void add_estimate_commands(CLI::App& app, int& exit_code) {
   chassis:<state>, .std      with `chassis:` in the observer file: forward, lateral, vertical velocity
                              (m/s), roll, pitch, yaw rate (rad/s), sideslip (rad); planar: forward and
                              vertical velocity, pitch rate; each with its standard deviation (J P J^T)
+  out:<output>, .std         the model file's outputs (outputs:; accelerations have no .std: NaN) and
+                             what its force elements report: out:<tire>.Fx, Fy, Fz (N, contact frame),
+                             Mz (N*m), slip_ratio, slip_angle (rad); out:<spring>.deflection (m, from
+                             the free length: suspension travel), rate (m/s), force (N)
   innovation:<sensor>, innovation_std:<sensor>   reading minus prediction, and sqrt(S_ii) (empty: no reading)
   nis, used                  NIS of the update and the measurements it applied
   source_time_ns             the update's time on the session's source clock (ns; for twinctl validate
@@ -510,8 +536,9 @@ void add_estimate_commands(CLI::App& app, int& exit_code) {
 Summary (stderr, and --summary-json): counts (updates, measurements, gated, not_finite, failed,
 covariance_bad, retried_steps), us_per_update (the filter alone) and filter_real_time_factor,
 multibody_steps_per_update, mean NIS per measurement, and the RMSE of the estimate and of the
-open-loop model against the truth channels of the observer file (chassis_rmse and
-chassis_open_loop_rmse against truth.chassis.*). The model's inputs follow the session's
+open-loop model against the truth channels of the observer file and of the outputs
+(chassis_rmse and chassis_open_loop_rmse against truth.chassis.*, output_rmse and
+output_open_loop_rmse against truth.out.*, as twinctl observer-session writes them). The model's inputs follow the session's
 by-wire channels (the observer file's `inputs:`, else bywire.<input>).
 Exit status: 0 done, 1 the filter failed or its covariance stopped being one, 2 bad input.)");
   est->callback([eo, &exit_code] {

@@ -20,6 +20,7 @@
 
 #include "ingest/mcap/writer.hpp"
 #include "twin/mbs/data.hpp"
+#include "twin/mbs/force_outputs.hpp"
 #include "twin/mbs/integrator.hpp"
 #include "twin/mbs/model.hpp"
 #include "twin/models/input_table.hpp"
@@ -75,7 +76,7 @@ struct Layout {
   // For JSON: the group ("" top level, "q", "v", "out") and the name inside it.
   std::vector<std::pair<std::string, std::string>> json_names;
   std::vector<std::string> units;
-  int nq = 0, nout = 0;
+  int nq = 0, nout = 0, nforce = 0;  // nout: the model file's outputs; nforce: the force elements' (out: too)
   std::vector<std::size_t> keep;  // --columns: the full row's entries written (empty: all)
 };
 
@@ -85,6 +86,7 @@ Layout select_columns(const Layout& full, const std::vector<std::string>& column
   Layout l;
   l.nq = full.nq;
   l.nout = full.nout;
+  l.nforce = full.nforce;
   auto take = [&](std::size_t k) {
     l.keep.push_back(k);
     l.csv_names.push_back(full.csv_names[k]);
@@ -105,41 +107,23 @@ Layout select_columns(const Layout& full, const std::vector<std::string>& column
   return l;
 }
 
-Layout make_layout(const Model& m) {
+Layout make_layout(const Model& m, const twin::mbs::ForceOutputs& forces) {
   Layout l;
   l.nq = m.nq;
   l.nout = twin::mbs::output_size(m);
+  l.nforce = static_cast<int>(forces.size());
   auto add = [&](const std::string& csv, const std::string& group, const std::string& name, const std::string& unit) {
     l.csv_names.push_back(csv);
     l.json_names.emplace_back(group, name);
     l.units.push_back(unit);
   };
   add("t", "", "t", "s");
-  // derivative: 0 the value, 1 its rate, 2 its second derivative.
-  auto unit_of = [](twin::mbs::CoordinateKind k, int derivative) -> std::string {
-    static const char* suffix[] = {"", "/s", "/s^2"};
-    switch (k) {
-      case twin::mbs::CoordinateKind::point:
-      case twin::mbs::CoordinateKind::distance: return std::string("m") + suffix[derivative];
-      case twin::mbs::CoordinateKind::angle: return std::string("rad") + suffix[derivative];
-      case twin::mbs::CoordinateKind::vector: return derivative == 0 ? "1" : std::string("1") + suffix[derivative];
-    }
-    return "";
-  };
-  for (const auto& c : m.coords) add(c.name, "q", c.name, unit_of(c.kind, 0));
-  for (const auto& c : m.coords) add("v:" + c.name, "v", c.name, unit_of(c.kind, 1));
+  for (const auto& c : m.coords) add(c.name, "q", c.name, twin::mbs::coordinate_unit(c.kind, 0));
+  for (const auto& c : m.coords) add("v:" + c.name, "v", c.name, twin::mbs::coordinate_unit(c.kind, 1));
   const auto onames = twin::mbs::output_names(m);
-  std::vector<std::string> ounits;
-  for (const auto& o : m.outputs) {
-    if (o.kind == twin::mbs::OutputInfo::Kind::point) {
-      ounits.insert(ounits.end(), static_cast<std::size_t>(m.dim), unit_of(twin::mbs::CoordinateKind::point, o.derivative));
-    } else {
-      ounits.push_back(o.coord >= 0 && o.coord < m.nq
-                           ? unit_of(m.coords[static_cast<std::size_t>(o.coord)].kind, o.derivative)
-                           : "");
-    }
-  }
+  const auto ounits = twin::mbs::output_units(m);
   for (std::size_t k = 0; k < onames.size(); ++k) add("out:" + onames[k], "out", onames[k], k < ounits.size() ? ounits[k] : "");
+  for (std::size_t k = 0; k < forces.size(); ++k) add("out:" + forces.names()[k], "out", forces.names()[k], forces.units()[k]);
   add("kinetic_energy", "", "kinetic_energy", "J");
   add("potential_energy", "", "potential_energy", "J");
   add("total_energy", "", "total_energy", "J");
@@ -496,7 +480,8 @@ int run_simulate(const SimulateOptions& o) {
                  fmt_g(t0).c_str(), fmt_g(t_end).c_str());
 
   // Output.
-  const Layout full_layout = make_layout(m);
+  const twin::mbs::ForceOutputs force_outputs(m);
+  const Layout full_layout = make_layout(m, force_outputs);
   Layout layout;
   try {
     layout = o.columns.empty() ? full_layout : select_columns(full_layout, o.columns);
@@ -538,6 +523,8 @@ int run_simulate(const SimulateOptions& o) {
     for (int i = 0; i < m.nq; ++i) row[k++] = d.qd[i];
     if (layout.nout > 0) twin::mbs::evaluate_outputs(m, d, row.data() + k);
     k += static_cast<std::size_t>(layout.nout);
+    if (layout.nforce > 0) force_outputs.read(d, row.data() + k);
+    k += static_cast<std::size_t>(layout.nforce);
     const double ke = twin::mbs::kinetic_energy(m, d), pe = twin::mbs::potential_energy(m, d);
     const auto cv = twin::mbs::constraint_violation(m, d);
     row[k++] = ke;
@@ -768,6 +755,9 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
   <coordinate>           every coordinate of the model: P1.x, P1.y, theta1, u.z, ... (m, rad, -)
   v:<coordinate>         its velocity: v:P1.x, v:theta1, ... (m/s, rad/s, 1/s)
   out:<output>           the model outputs (outputs: in the file): out:tip.x, out:theta1, ...
+  out:<element>.<q>      what the force elements report: tires Fx, Fy, Fz (N, contact frame:
+                         x forward, y left, z the road normal), Mz (N m), slip_ratio, slip_angle
+                         (rad); springs deflection (m, from the free length), rate, force (N)
   kinetic_energy, potential_energy, total_energy
                          J (potential: gravity + stored spring energy, up to a constant)
   constraint_violation   max |Phi| of the positions

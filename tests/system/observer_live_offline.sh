@@ -4,7 +4,7 @@
 # the scooter (IMU and wheel speed over its step track) are replayed through twin-ingest
 # into twin-observer, whose estimate (--out) must equal `twinctl estimate` on the same
 # files to numerical precision, row by row. Also, for the car: the published twin/state
-# and twin/innovation.
+# and twin/innovation, and its tire forces, slips and spring travel against the truth.
 #   observer_live_offline.sh OUTDIR
 source "$(dirname "$0")/lib.sh"
 out=$1
@@ -45,6 +45,16 @@ live_offline() {
 
 live_offline car "$model" "$obs" "--set bodies.chassis.mass=913" \
   --inputs "$root/twin/models/inputs/bywire_car_jturn.csv" --duration 1.5
+# The car's named outputs on twin/state (the live CSV above holds the same values, equal to
+# offline): with the exact model the tire forces and slips and the spring travel follow the
+# truth within 3 standard deviations.
+run_expect 0 "$out/car.exact.log" "$TWIN_BIN/twinctl" estimate --model "$model" \
+  --session "$out/car/session.yaml" --observer "$obs" --out "$out/car.exact.csv" --quiet
+head -1 "$out/car.live.csv" | tr ',' '\n' | grep -qx 'out:tire_fl.Fz' || fail "the live estimate has no out:tire_fl.Fz"
+python3 "$root/tests/system/check_output_truth.py" "$out/car.exact.csv" "$out/car/truth.csv" \
+  tire_fl.Fz tire_fr.Fz tire_rl.Fz tire_rr.Fz tire_fl.Fy tire_rr.Fy tire_fl.Fx tire_rr.Fx \
+  tire_fl.slip_angle tire_rl.slip_ratio spring_fl.deflection spring_rr.deflection spring_fl.force ||
+  fail "the car's estimated tire forces and spring travel are not within 3 std of the truth"
 # The scooter over its step track (IMU and wheel speed; no by-wire inputs), 1.5 s.
 live_offline scooter "$root/twin/models/scooter.yaml" "$root/examples/observers/scooter_imu_wheel.yaml" \
   "--set bodies.frame_and_rider.mass=14+70 --set forces.front_tyre.stiffness=111e3 --set forces.rear_tyres.stiffness=2*70e3" \

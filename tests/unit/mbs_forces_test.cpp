@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "twin/mbs/force_outputs.hpp"
 #include "twin/mbs/forces.hpp"
 #include "twin/mbs/integrator.hpp"
 
@@ -222,6 +223,46 @@ TEST(MbsForces, SpringDamperRejectsCoincidentPoints) {
 }
 
 // --- coordinate spring-damper --------------------------------------------------------------
+// What the springs report (Force::report, ForceOutputs): length, deflection from the free
+// length, its rate and the tension, named <label>.<quantity> with their units.
+TEST(MbsForces, SpringsReportTheirDeflectionRateAndForce) {
+  ModelBuilder b("t", 2);
+  auto a = b.add_point("A", {0.0, 0.0, 0.0}, true);
+  auto p = b.add_point("P", {0.11, 0.0, 0.0});
+  b.add_point_mass(p, 1.0);
+  SpringDamperSpec s;
+  s.stiffness = 1000.0;
+  s.damping = 20.0;
+  s.free_length = 0.10;
+  s.preload = 5.0;
+  add_spring_damper(b, "k", VecExpr::point(a), VecExpr::point(p), s);
+  const CoordId th = b.add_angle("theta", VecExpr::fixed({1, 0, 0}), VecExpr::diff(p, a), 0.0);
+  SpringDamperSpec r;
+  r.stiffness = 40.0;
+  r.free_length = 0.1;
+  add_coordinate_spring_damper(b, "rot", th, r);
+  const Model m = b.build();
+  const ForceOutputs out(m);
+  ASSERT_EQ(out.names(), (std::vector<std::string>{"k.length", "k.deflection", "k.rate", "k.force", "rot.deflection", "rot.rate", "rot.force"}));
+  EXPECT_EQ(out.units(), (std::vector<std::string>{"m", "m", "m/s", "N", "rad", "rad/s", "N*m"}));
+  Data d(m);
+  d.qd[m.coordinate_index("P.x")] = 0.5;  // stretching at 0.5 m/s
+  d.q[th.index] = 0.3;
+  d.qd[th.index] = -2.0;
+  std::vector<double> v(out.size());
+  out.read(d, v.data());
+  EXPECT_NEAR(v[0], 0.11, 1e-12);
+  EXPECT_NEAR(v[1], 0.01, 1e-12);
+  EXPECT_NEAR(v[2], 0.5, 1e-12);
+  EXPECT_NEAR(v[3], 5.0 + 1000.0 * 0.01 + 20.0 * 0.5, 1e-9);
+  // (The force the spring reports is the one it applies: -Q on P along the line.)
+  State st{d.q, d.qd, {}};
+  EXPECT_NEAR(global_q(*m.forces[0], st, m)[m.coordinate_index("P.x")], -v[3], 1e-9);
+  EXPECT_NEAR(v[4], 0.2, 1e-12);
+  EXPECT_NEAR(v[5], -2.0, 1e-12);
+  EXPECT_NEAR(v[6], 40.0 * 0.2, 1e-12);
+}
+
 TEST(MbsForces, CoordinateSpringDamperLawTangentsAndEnergy) {
   ModelBuilder b("t", 2);
   auto o = b.add_point("O", {0.0, 0.0, 0.0}, true);

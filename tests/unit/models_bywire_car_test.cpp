@@ -17,6 +17,7 @@
 #include <Eigen/QR>
 
 #include "twin/mbs/data.hpp"
+#include "twin/mbs/force_outputs.hpp"
 #include "twin/mbs/integrator.hpp"
 #include "twin/models/model_file.hpp"
 #include "twin/models/powertrain.hpp"
@@ -104,6 +105,48 @@ TEST(BywireCarModel, Has14DegreesOfFreedomAndSettlesWithTireLoadsEqualToTheWeigh
   EXPECT_NEAR(s.front / (s.front + s.rear), 0.55, 0.01);
 }
 
+// What the tires and springs report (twin/state's tire forces and suspension travel):
+// settled, each tire's load is the normal force it applies, the loads carry the weight,
+// and each spring's deflection is its strut's travel from the design length, its force
+// the preload plus the stiffness times it.
+TEST(BywireCarModel, ReportedTireLoadsCarryTheWeightAndSpringForcesFollowTheirTravel) {
+  const auto m = car({"forces.engine.throttle=0", "drivers.rack_fl=0", "drivers.rack_fr=0", "forces.brake_fl.pressure=0",
+                      "forces.brake_fr.pressure=0", "forces.brake_rl.pressure=0", "forces.brake_rr.pressure=0"});
+  const Data d = testing::run_model(m, m->solver.dt, 2.0);
+  const mbs::ForceOutputs out(*m);
+  std::vector<double> v(out.size());
+  out.read(d, v.data());
+  const auto value = [&](const std::string& name) {
+    const auto it = std::find(out.names().begin(), out.names().end(), name);
+    EXPECT_NE(it, out.names().end()) << name;
+    return it == out.names().end() ? NAN : v[static_cast<std::size_t>(it - out.names().begin())];
+  };
+  double load = 0.0;
+  for (const char* w : kWheels) {
+    const std::string t = std::string("tire_") + w;
+    EXPECT_NEAR(value(t + ".Fz"), tire_load(*m, d, w), 1e-6) << t;
+    load += value(t + ".Fz");
+    const std::string sp = std::string("spring_") + w, len = std::string("spring_len_") + w;
+    const double travel = d.q[m->coordinate_index(len)] - m->q0[m->coordinate_index(len)];
+    EXPECT_NEAR(value(sp + ".deflection"), travel, 1e-12) << sp;
+    const bool front = w[0] == 'f';
+    EXPECT_NEAR(value(sp + ".force"), (front ? -2285.0 : -1812.0) + (front ? 20000.0 : 18000.0) * travel +
+                                          (front ? 1300.0 : 1100.0) * d.qd[m->coordinate_index(len)], 1e-6) << sp;
+  }
+  EXPECT_NEAR(load / (kMass * kG), 1.0, 1e-3);
+  // At rest the tangential forces cancel: each axle's tires push against each other
+  // (the linkage's static toe held by the tires' lateral deflection) and nothing drives.
+  for (const char* axle : {"f", "r"}) {
+    const std::string l = std::string("tire_") + axle + "l", r = std::string("tire_") + axle + "r";
+    EXPECT_NEAR(value(l + ".Fy"), -value(r + ".Fy"), 1.0) << axle;
+    EXPECT_NEAR(value(l + ".Fx"), value(r + ".Fx"), 1.0) << axle;
+    RecordProperty(std::string("static_Fy_") + axle, std::to_string(value(l + ".Fy")) + " N left, " + std::to_string(value(r + ".Fy")) + " N right");
+  }
+  double fx = 0.0;
+  for (const char* w : kWheels) fx += value(std::string("tire_") + w + ".Fx");
+  EXPECT_LT(std::abs(fx), 1.0);
+}
+
 // r = v (delta_f - delta_r) / (L + K v^2), K = m / L ((b + nf) / Cf - (a - nr) / Cr): the
 // axle cornering stiffnesses and pneumatic trails n of the model's tire law at the settled
 // axle loads (the aligning torques move each axle's lateral force n behind it: at this
@@ -147,6 +190,15 @@ TEST(BywireCarModel, SteadyCorneringYawRateGainMatchesTheSingleTrackModel) {
     RecordProperty("yaw_rate_" + tag, std::to_string(r) + " ref " + std::to_string(ref));
     RecordProperty("road_wheel_angles_" + tag, std::to_string(df) + " front, " + std::to_string(dr) + " rear");
     EXPECT_NEAR(r / ref, 1.0, 0.05) << "v " << speed << " m/s: yaw rate " << r << " rad/s, single track " << ref;
+    // The tires' reported lateral forces hold the car on its circle: sum Fy = m v r.
+    const mbs::ForceOutputs out(*m);
+    std::vector<double> f(out.size());
+    out.read(d, f.data());
+    double fy = 0.0;
+    for (std::size_t k = 0; k < out.size(); ++k)
+      if (out.names()[k].size() > 3 && out.names()[k].substr(out.names()[k].size() - 3) == ".Fy") fy += f[k];
+    RecordProperty("lateral_force_" + tag, std::to_string(fy) + " N, m v r " + std::to_string(kMass * speed * r) + " N");
+    EXPECT_NEAR(fy / (kMass * speed * r), 1.0, 0.03) << "sum Fy " << fy << " N";
     EXPECT_LT(std::abs(speed * r), 0.15 * kG);  // low lateral acceleration
     EXPECT_LT(std::abs(dr), 0.05 * df);         // the rear barely steers (no bump or roll steer by design)
   }

@@ -14,7 +14,6 @@ Data::Data(const Model& m)
     if (f->state_size() > 0) f->initial_state(q.data(), force_state.data() + f->state_offset());
 }
 
-namespace {
 EvalContext context_of(const Data& d) {
   EvalContext x;
   x.t = d.t;
@@ -22,6 +21,7 @@ EvalContext context_of(const Data& d) {
   x.qd = d.qd.data();
   if (d.qdd.size()) x.qdd = d.qdd.data();
   if (d.force_state.size()) x.force_state = d.force_state.data();
+  if (d.applied_force.size() == d.q.size()) x.applied_force = d.applied_force.data();
   if (d.input_value.size()) {
     x.input_value = d.input_value.data();
     x.input_rate = d.input_rate.data();
@@ -29,7 +29,6 @@ EvalContext context_of(const Data& d) {
   }
   return x;
 }
-}  // namespace
 
 double kinetic_energy(const Model& m, const Data& d) {
   double t = 0.0;
@@ -106,6 +105,35 @@ std::vector<std::string> output_names(const Model& m) {
       names.push_back(o.name);
   }
   return names;
+}
+
+std::string coordinate_unit(CoordinateKind kind, int derivative) {
+  static const char* suffix[] = {"", "/s", "/s^2"};
+  const char* rate = suffix[derivative < 0 || derivative > 2 ? 0 : derivative];
+  switch (kind) {
+    case CoordinateKind::point:
+    case CoordinateKind::distance: return std::string("m") + rate;
+    case CoordinateKind::angle: return std::string("rad") + rate;
+    case CoordinateKind::vector: return derivative == 0 ? "1" : std::string("1") + rate;
+  }
+  return "";
+}
+
+std::vector<std::string> output_units(const Model& m) {
+  std::vector<std::string> units;
+  for (const auto& o : m.outputs) {
+    if (o.kind == OutputInfo::Kind::point)
+      units.insert(units.end(), static_cast<std::size_t>(m.dim), coordinate_unit(CoordinateKind::point, o.derivative));
+    else
+      units.push_back(o.coord >= 0 && o.coord < m.nq ? coordinate_unit(m.coords[static_cast<std::size_t>(o.coord)].kind, o.derivative) : "");
+  }
+  return units;
+}
+
+std::vector<int> output_derivatives(const Model& m) {
+  std::vector<int> d;
+  for (const auto& o : m.outputs) d.insert(d.end(), o.kind == OutputInfo::Kind::point ? static_cast<std::size_t>(m.dim) : 1u, o.derivative);
+  return d;
 }
 
 }  // namespace twin::mbs

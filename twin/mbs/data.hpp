@@ -26,6 +26,10 @@ struct Data {
   explicit Data(const Model& m);  // q0, qd0, zero accelerations and multipliers
 };
 
+// What an element sees of d outside a step (dt 0; no trigonometric cache): for energies,
+// outputs and reports.
+EvalContext context_of(const Data& d);
+
 // Energies and violations, for reports and tests.
 double kinetic_energy(const Model& m, const Data& d);    // 1/2 qd^T M qd + the inertial elements' share
 double potential_energy(const Model& m, const Data& d);  // gravity + stored spring energy
@@ -39,5 +43,11 @@ int output_size(const Model& m);
 void evaluate_outputs(const Model& m, const Data& d, double* out);
 // Column names matching evaluate_outputs: "tip.x", "tip.y", "theta1".
 std::vector<std::string> output_names(const Model& m);
+// Their units ("m", "m/s", "rad/s^2", "1" for unit-vector components), and which
+// derivative each is (0 value, 1 rate, 2 acceleration).
+std::vector<std::string> output_units(const Model& m);
+std::vector<int> output_derivatives(const Model& m);
+// The unit of a coordinate of that kind, or of its rate (derivative 1) or acceleration (2).
+std::string coordinate_unit(CoordinateKind kind, int derivative);
 
 }  // namespace twin::mbs

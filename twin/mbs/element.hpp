@@ -125,6 +125,15 @@ class Force : public Element {
   virtual double potential_energy(const EvalContext& /*x*/) const { return 0.0; }
   // Energy lost per unit time (dampers, friction): lets a test close the energy balance.
   virtual double dissipated_power(const EvalContext& /*x*/) const { return 0.0; }
+  // What the element reports at a state, for estimates and simulation outputs (a tire's
+  // forces and slips, a spring's deflection): the quantities' names and units, fixed per
+  // element, and their values at x (quantities().size() of them; x.dt = 0: the element's
+  // current state, not advanced). Outputs name them "<label>.<name>" (ForceOutputs).
+  struct Quantity {
+    std::string name, unit;
+  };
+  virtual std::vector<Quantity> quantities() const { return {}; }
+  virtual void report(const EvalContext& /*x*/, double* /*out*/) const {}
 
  private:
   int state_offset_ = 0;

@@ -51,6 +51,7 @@ class ModelBuilder {
   CoordId vector_coord(VectorId u, int axis, const std::string& where = {}) const;
   std::optional<CoordId> find_coord(const std::string& name) const;  // "P1.x", "theta1"
   double initial_value(CoordId c) const { return q0_.at(static_cast<size_t>(c.index)); }
+  CoordinateKind coord_kind(CoordId c) const { return coords_.at(static_cast<size_t>(c.index)).kind; }
   const BodyInfo& body(int b) const { return bodies_.at(static_cast<size_t>(b)); }
 
   // Relative angle from direction `from` to direction `to` (planar: about +z; spatial:

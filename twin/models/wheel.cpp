@@ -40,6 +40,7 @@ struct Tangential {
   double fx = 0.0;       // N, along t
   double dfx_dvs = 0.0;  // dFx/d(vx) at fixed spin: the slip-velocity derivative
   double my = 0.0;       // N m, rolling resistance, opposing the rolling spin (>= 0 magnitude)
+  double kappa = 0.0;    // -, the longitudinal slip the law used
 };
 
 Tangential tangential(const TireLaw& law, double fz, double vx, double omega_roll, double mu, double fr, double R) {
@@ -57,15 +58,39 @@ Tangential tangential(const TireLaw& law, double fz, double vx, double omega_rol
                                                : tire::tmeasy_steady(*law.tmeasy, in);
   out.fx = o.fx;
   out.dfx_dvs = o.d_dvx.fx;
+  out.kappa = o.kappa;
   out.my = o.my != 0.0 ? std::abs(o.my) : fr * fz * R;
   return out;
 }
+
+// What a wheel reports (Force::report): the contact forces in the contact frame (x
+// forward, y left, z the road normal; on the wheel) and the slips of the tire law.
+struct WheelReport {
+  double fx = 0.0, fy = 0.0, fz = 0.0, mz = 0.0, kappa = 0.0, alpha = 0.0;
+};
 
 class PlanarWheel final : public mbs::Force {
  public:
   PlanarWheel(WheelSpec s) : s_(std::move(s)) {}
 
-  void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override {
+  void evaluate(const mbs::EvalContext& x, double* Q, double* K, double* C) const override { apply(x, Q, K, C, nullptr); }
+  // Out of contact every quantity is zero.
+  std::vector<Quantity> quantities() const override {
+    std::vector<Quantity> q = {{"Fx", "N"}, {"Fz", "N"}};
+    if (!s_.tire.empty()) q.push_back({"slip_ratio", "1"});
+    return q;
+  }
+  void report(const mbs::EvalContext& x, double* out) const override {
+    WheelReport r;
+    apply(x, nullptr, nullptr, nullptr, &r);
+    out[0] = r.fx;
+    out[1] = r.fz;
+    if (!s_.tire.empty()) out[2] = r.kappa;
+  }
+
+ private:
+  // The contact's generalized forces (Q, K, C may be null) and, when asked, its report.
+  void apply(const mbs::EvalContext& x, double* Q, double* K, double* C, WheelReport* rep) const {
     const int* d = dofs_.data();
     const double cx = x.q[d[0]], cz = x.q[d[1]], ux = x.q[d[2]] - cx, uz = x.q[d[3]] - cz;
     const double vcx = x.qd[d[0]], vcz = x.qd[d[1]], dux = x.qd[d[2]] - vcx, duz = x.qd[d[3]] - vcz;
@@ -91,6 +116,12 @@ class PlanarWheel final : public mbs::Force {
     if (!std::isfinite(Fx) || !std::isfinite(Fz) || !std::isfinite(tau))
       throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
                                " s (Fn " + num(fn) + " N, Fx " + num(tt.fx) + " N)");
+    if (rep) {
+      rep->fx = tt.fx;
+      rep->fz = fn;
+      rep->kappa = tt.kappa;
+    }
+    if (!Q) return;
     Q[0] += Fx - tau * gx;
     Q[1] += Fz - tau * gz;
     Q[2] += tau * gx;
@@ -142,13 +173,31 @@ class SpatialWheel final : public mbs::Force {
     const double* st = x.force_state && s_.tire.tmeasy ? x.force_state + state_offset() : nullptr;
     contact(x, st, nullptr, Q, K, C);
   }
+  // Out of contact every quantity is zero.
+  std::vector<Quantity> quantities() const override {
+    std::vector<Quantity> q = {{"Fx", "N"}, {"Fy", "N"}, {"Fz", "N"}, {"Mz", "N*m"}};
+    if (!s_.tire.empty()) q.insert(q.end(), {{"slip_ratio", "1"}, {"slip_angle", "rad"}});
+    return q;
+  }
+  void report(const mbs::EvalContext& x, double* out) const override {
+    const double* st = x.force_state && s_.tire.tmeasy ? x.force_state + state_offset() : nullptr;
+    WheelReport r;
+    contact(x, st, nullptr, nullptr, nullptr, nullptr, &r);
+    out[0] = r.fx;
+    out[1] = r.fy;
+    out[2] = r.fz;
+    out[3] = r.mz;
+    if (!s_.tire.empty()) out[4] = r.kappa, out[5] = r.alpha;
+  }
 
  private:
   // The contact at x; with a TMeasy state `st` (at the start of the step): during a step
   // (x.dt > 0) the forces at its end from one semi-implicit deflection step, written to
   // `end` when given; outside a step the forces of the current deflection. Without a
-  // state: the steady-state law. Q, K, C may be null (a state update only).
-  void contact(const mbs::EvalContext& x, const double* st, double* end, double* Q, double* K, double* C) const {
+  // state: the steady-state law. Q, K, C may be null (a state update only); rep, when
+  // given, receives the contact's forces and slips.
+  void contact(const mbs::EvalContext& x, const double* st, double* end, double* Q, double* K, double* C,
+               WheelReport* rep = nullptr) const {
     const int* d = dofs_.data();
     auto vec = [&](const double* v, int k) { return V3(v[d[k]], v[d[k + 1]], v[d[k + 2]]); };
     // e: the rim vector, or the carrier's reference vector k of a rotor.
@@ -248,6 +297,7 @@ class SpatialWheel final : public mbs::Force {
     if (!F.allFinite() || !M.allFinite())
       throw std::runtime_error("wheel '" + label_ + "': the contact force is not finite at t = " + num(x.t) +
                                " s (Fn " + num(fn) + " N, Fx " + num(o.fx) + " N, Fy " + num(o.fy) + " N)");
+    if (rep) *rep = WheelReport{o.fx, o.fy, fn, o.mz, o.kappa, o.alpha};
     if (!Q) return;
     // The moment about the axle turns the rim (Q_e = (M . a) a x e), or the rotor and,
     // through the rate it adds to omega, the carrier's reference vector (Q_theta = M . a,

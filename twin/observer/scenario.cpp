@@ -58,6 +58,9 @@ TruthRun simulate_truth(std::shared_ptr<const mbs::Model> truth, const std::vect
     run.t.push_back(d.t);
     run.q.push_back(d.q);
     run.qd.push_back(d.qd);
+    run.qdd.push_back(d.qdd);
+    run.force_state.push_back(d.force_state);
+    run.input_value.push_back(d.input_value);
     std::vector<Measurement> r;
     for (size_t k = 0; k < compiled.size(); ++k) {
       const double rate = compiled[k].spec().rate;

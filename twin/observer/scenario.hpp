@@ -15,6 +15,18 @@ namespace twin::observer {
 struct TruthRun {
   std::vector<double> t;              // s, the step times (t[0] = 0, the initial state)
   std::vector<Eigen::VectorXd> q, qd;  // the true coordinates and velocities at each t
+  // ... and the rest of the true state at each t: accelerations, the force elements' own
+  // states (a tire's deflection) and the inputs, for the truth of outputs (StateOutputs).
+  std::vector<Eigen::VectorXd> qdd, force_state, input_value;
+  // The true state at step i (state: a Data of the model, overwritten).
+  void state_at(std::size_t i, mbs::Data& state) const {
+    state.t = t[i];
+    state.q = q[i];
+    state.qd = qd[i];
+    state.qdd = qdd[i];
+    state.force_state = force_state[i];
+    state.input_value = input_value[i];
+  }
   // The readings taken at each t (empty where none): its true value plus N(0, sigma^2),
   // every `every` steps, or for a sensor with a rate (SensorSpec::rate) at the first step
   // at or after each multiple of its period. None at t = 0.

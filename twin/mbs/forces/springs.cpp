@@ -82,6 +82,22 @@ class SpringDamper final : public Force {
     return law_.viscous(rate) * rate;
   }
 
+  // The spring's length, its deflection from the free length (a suspension's travel from
+  // its design position when the free length is the initial one; positive extended), the
+  // deflection's rate and the tension.
+  std::vector<Quantity> quantities() const override {
+    return {{"length", "m"}, {"deflection", "m"}, {"rate", "m/s"}, {"force", "N"}};
+  }
+  void report(const EvalContext& x, double* out) const override {
+    const Vec3 d = d_.value(x.q);
+    const double L = d.norm();
+    const double rate = L > kMinLength ? d.dot(d_.rate(x.qd)) / L : 0.0;
+    out[0] = L;
+    out[1] = L - free_length_;
+    out[2] = rate;
+    out[3] = L > kMinLength ? law_.elastic(out[1]) + law_.viscous(rate) : 0.0;
+  }
+
  private:
   static constexpr double kMinLength = 1e-12;  // m
   LocalExpr d_;
@@ -92,8 +108,8 @@ class SpringDamper final : public Force {
 // Q = -f(q - q_free, qd), K = f_delta, C = f_rate (one column).
 class CoordinateSpringDamper final : public Force {
  public:
-  CoordinateSpringDamper(int coord, double free_value, SpringLaw law)
-      : coord_(coord), free_value_(free_value), law_(std::move(law)) {}
+  CoordinateSpringDamper(int coord, double free_value, SpringLaw law, bool angular)
+      : coord_(coord), free_value_(free_value), law_(std::move(law)), angular_(angular) {}
 
   void evaluate(const EvalContext& x, double* Q, double* K, double* C) const override {
     const double delta = x.q[coord_] - free_value_, rate = x.qd[coord_];
@@ -108,11 +124,24 @@ class CoordinateSpringDamper final : public Force {
     const double rate = x.qd[coord_];
     return law_.viscous(rate) * rate;
   }
+  // The coordinate's deflection from the free value (a strut's travel from its design
+  // length when the free length is the initial one; positive extended), its rate and the
+  // force (torque on an angle), positive opposing a positive deflection.
+  std::vector<Quantity> quantities() const override {
+    if (angular_) return {{"deflection", "rad"}, {"rate", "rad/s"}, {"force", "N*m"}};
+    return {{"deflection", "m"}, {"rate", "m/s"}, {"force", "N"}};
+  }
+  void report(const EvalContext& x, double* out) const override {
+    out[0] = x.q[coord_] - free_value_;
+    out[1] = x.qd[coord_];
+    out[2] = law_.elastic(out[0]) + law_.viscous(out[1]);
+  }
 
  private:
   int coord_;
   double free_value_;
   SpringLaw law_;
+  bool angular_;
 };
 
 // u = d - d0 with d = p - a: Q = J^T (-diag(k) u - diag(c) udot), K = J^T diag(k) J,
@@ -171,8 +200,8 @@ void add_coordinate_spring_damper(ModelBuilder& b, const std::string& label, Coo
     throw ModelError("spring-damper '" + label + "': free_length must be finite");
   ColumnMap cols;
   b.compile_coord(c, cols);
-  auto f = std::make_unique<CoordinateSpringDamper>(cols.dofs().at(0), free_value,
-                                                    std::move(law));
+  auto f = std::make_unique<CoordinateSpringDamper>(cols.dofs().at(0), free_value, std::move(law),
+                                                    b.coord_kind(c) == CoordinateKind::angle);
   f->set_dofs(cols.dofs());
   f->set_label(label);
   b.add_force(std::move(f));
