@@ -56,15 +56,6 @@ struct VehicleTwin {
   std::set<int> silent;  // sensors silent at the last check (logged when it changes)
 };
 
-twin::msg::NamedValue named(const std::string& name, double value, double std_dev, const std::string& unit) {
-  twin::msg::NamedValue v;
-  v.name(name);
-  v.value(value);
-  v.std_dev(std_dev);
-  v.unit(unit);
-  return v;
-}
-
 }  // namespace
 
 int run_observer_service(const ObserverServiceOptions& o) {
@@ -80,7 +71,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     eo.inputs = parse_input_hold(o.inputs);
     eo.filter = o.filter;
     TwinEngine probe(model, cfg, eo);  // (the filter and inputs build: refused here, not per vehicle)
-    observer::StateOutputs probe_outputs(probe.model(), cfg.chassis);
+    observer::StateOutputs probe_outputs(probe.model(), cfg.chassis, cfg.output_select);
     spdlog::info("twin/state carries {} outputs besides the coordinates", probe_outputs.size());
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
@@ -185,10 +176,21 @@ int run_observer_service(const ObserverServiceOptions& o) {
     f.coordinate_std(q_std, qd_std);
     state_msg.q_std(std::vector<double>(q_std.data(), q_std.data() + m.nq));
     state_msg.qd_std(std::vector<double>(qd_std.data(), qd_std.data() + m.nq));
+    // The outputs' names and units are written once (every vehicle's twin has the same
+    // model and observer file), their values at each state.
     auto& outs = state_msg.outputs();
-    outs.clear();
-    for (std::size_t k = 0; k < v.values.value.size(); ++k)
-      outs.push_back(named(v.outputs->names()[k], v.values.value[k], v.values.std[k], v.outputs->units()[k]));
+    const std::size_t n_out = v.values.value.size();
+    if (outs.size() != n_out) {
+      outs.resize(n_out);
+      for (std::size_t k = 0; k < n_out; ++k) {
+        outs[k].name(v.outputs->names()[k]);
+        outs[k].unit(v.outputs->units()[k]);
+      }
+    }
+    for (std::size_t k = 0; k < n_out; ++k) {
+      outs[k].value(v.values.value[k]);
+      outs[k].std_dev(v.values.std[k]);
+    }
     state_msg.real_time_factor(snap.real_time_factor);
     const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
     state_msg.latency_ms(latency);
@@ -203,7 +205,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
     const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
     // The outputs and their standard deviations, once for the CSV row and the state.
-    if (publish || v.csv) v.outputs->evaluate(f, v.values);
+    if (publish || v.csv) v.outputs->evaluate(f, v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
     if (v.csv) v.csv->row(u, f, &v.values);
     if (publish) {
       publish_state(v, u.t_ns);
@@ -333,7 +335,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
       if (ch.bywire_role().size() > 0) roles[ch.channel_id()] = ch.bywire_role();
     }
     v.engine->set_channels(names, session, roles);
-    v.outputs = std::make_unique<observer::StateOutputs>(v.engine->model(), cfg.chassis);
+    v.outputs = std::make_unique<observer::StateOutputs>(v.engine->model(), cfg.chassis, cfg.output_select);
     if (!o.out.empty()) v.csv = std::make_unique<EstimateCsv>(o.out, v.engine->filter(), cfg, v.outputs.get());
     spdlog::info("vehicle '{}', session '{}': {} channels, filter {}", vehicle, session, names.size(), v.engine->filter().name());
     twins[vehicle] = std::move(v);

@@ -300,7 +300,7 @@ int run_estimate(const EstimateOptions& o) {
   }
   // The state's outputs (chassis states, model outputs, tire forces, spring travel), and
   // their truth channels when the session has them.
-  const observer::StateOutputs outputs(engine.model(), cfg.chassis);
+  const observer::StateOutputs outputs(engine.model(), cfg.chassis, cfg.output_select);
   const std::size_t n_chassis = outputs.chassis() ? outputs.chassis()->names().size() : 0;
   std::map<std::uint32_t, size_t> output_truth;  // channel -> index in outputs.names()
   std::uint32_t chassis_forward = UINT32_MAX;      // the truth of the forward velocity
@@ -383,7 +383,7 @@ int run_estimate(const EstimateOptions& o) {
     e.open += std::pow(open_loop - it->second, 2);
     ++e.n_open;
   };
-  double nis_sum = 0.0;
+  double nis_sum = 0.0, output_seconds = 0.0;
   long nis_dof = 0, rows = 0;
   const auto start = std::chrono::steady_clock::now();
   int last_percent = -1;
@@ -412,7 +412,9 @@ int run_estimate(const EstimateOptions& o) {
     const observer::UpdateOutcome& u = up.outcome;
     nis_sum += u.nis;
     nis_dof += u.used;
-    outputs.evaluate(filter, values);
+    const auto t_outputs = std::chrono::steady_clock::now();
+    outputs.evaluate(filter, values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
+    output_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_outputs).count();
     csv->row(up, filter, &values);
     const auto& e = filter.estimate();
     if (!output_truth.empty()) {
@@ -470,6 +472,9 @@ int run_estimate(const EstimateOptions& o) {
   j["multibody_steps_per_update"] = rows ? static_cast<double>(cnt.steps) / static_cast<double>(rows) : 0.0;
   // The filter's own time (prediction and correction; not the open loop, the output).
   j["us_per_update"] = rows ? 1e6 * filter_seconds / static_cast<double>(rows) : 0.0;
+  // The named outputs and their standard deviations (StateOutputs::evaluate), per update.
+  j["outputs"] = outputs.size();
+  j["output_us_per_update"] = rows ? 1e6 * output_seconds / static_cast<double>(rows) : 0.0;
   j["wall_seconds"] = seconds;
   if (last_ns > first_ns)
     j["filter_real_time_factor"] = 1e-9 * static_cast<double>(last_ns - first_ns) / std::max(1e-12, filter_seconds);

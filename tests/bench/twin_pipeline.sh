@@ -5,11 +5,13 @@
 #
 #   tests/bench/twin_pipeline.sh [--build DIR] [--runs N] [--duration S] [--participant P]
 #                                [--state-rate HZ] [--no-record] [--only rtf|latency]
+#                                [--twin-observer FILE]
 #
 # The session: the by-wire car's J-turn (twinctl observer-session, its observer file's IMU
 # at 1 kHz, six channels, wheel speeds at 100 Hz, by-wire commands at 100 Hz), S seconds
 # (default 14), made once into BUILD/bench/twin/car, and streamed without its truth channels.
-#   rtf      twin-ingest --speed max -> twin-observer (errorEKF) + twin-record, on the
+#   rtf      twin-ingest --speed max -> twin-observer (errorEKF; --twin-observer: another
+#            observer file for the twin, e.g. with outputs.select) + twin-record, on the
 #            participant profile P (default shm; twin/state at HZ of source time, default
 #            every update; --no-record: without twin-record): the wall time from twin-ingest's start to
 #            twin-observer's exit; real-time factor = S / wall. N runs (default 3).
@@ -27,6 +29,7 @@ participant=shm
 state_rate=0
 record=1
 only="rtf,latency"
+twin_obs=""  # the twin's observer file, when not the session's (outputs.select, std_rate)
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build="$(cd "$2" && pwd)"; shift 2 ;;
@@ -36,6 +39,7 @@ while [ $# -gt 0 ]; do
     --state-rate) state_rate="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
     --only) only="$2"; shift 2 ;;
+    --twin-observer) twin_obs="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d'; exit 0 ;;
     *) echo "twin_pipeline.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -47,6 +51,7 @@ export TWIN_DOMAIN_ID="${TWIN_DOMAIN_ID:-94}"
 export TWIN_LOG_LEVEL="${TWIN_LOG_LEVEL:-warn}"
 model="$root/twin/models/bywire_car.yaml"
 obs="$root/examples/observers/bywire_car_imu_wheels.yaml"
+twin_obs="${twin_obs:-$obs}"
 for exe in twin-ingest twin-observer twin-record twinctl; do
   [ -x "$bin/$exe" ] || { echo "twin_pipeline.sh: $bin/$exe missing: build first" >&2; exit 2; }
 done
@@ -67,7 +72,7 @@ fi
 run_once() {
   local name=$1 speed=$2
   rm -f "$out/$name.mcap"
-  "${TWIN_OBSERVER_EXE:-$bin/twin-observer}" --model "$model" --set bodies.chassis.mass=913 --observer "$obs" --participant "$participant" \
+  "${TWIN_OBSERVER_EXE:-$bin/twin-observer}" --model "$model" --set bodies.chassis.mass=913 --observer "$twin_obs" --participant "$participant" \
     --state-rate "$state_rate" --exit-on-end --idle-timeout 60 --summary-json "$out/$name.twin.json" > "$out/$name.twin.log" 2>&1 &
   local twin=$!
   pids+=("$twin")

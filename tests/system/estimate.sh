@@ -59,6 +59,16 @@ sed 's/^  dt: 0.005 .*/  dt: 0.005\n  colour: blue/' "$observers/five_bar_encode
 run_expect 2 "$out/unknown_key.log" "$twinctl" estimate "${wrong[@]}" --session "$out/five_bar/session.yaml" \
   --observer "$out/unknown_key.yaml" --out "$out/x.csv"
 grep -q "unknown_key.yaml:[0-9]*: unknown key 'colour' in 'filter'" "$out/unknown_key.log" || fail "no message naming the unknown key"
+# An output selection that matches nothing names the pattern and the outputs there are; a
+# negative std rate names its field and line.
+{ cat "$observers/five_bar_encoders.yaml"; printf 'outputs:\n  select: [tire_*]\n'; } > "$out/bad_select.yaml"
+run_expect 2 "$out/bad_select.log" "$twinctl" estimate "${wrong[@]}" --session "$out/five_bar/session.yaml" \
+  --observer "$out/bad_select.yaml" --out "$out/x.csv"
+grep -q "outputs.select: 'tire_\*' matches none of the outputs of" "$out/bad_select.log" || fail "no message naming the pattern"
+{ cat "$observers/five_bar_encoders.yaml"; printf 'outputs:\n  std_rate: -5\n'; } > "$out/bad_rate.yaml"
+run_expect 2 "$out/bad_rate.log" "$twinctl" estimate "${wrong[@]}" --session "$out/five_bar/session.yaml" \
+  --observer "$out/bad_rate.yaml" --out "$out/x.csv"
+grep -q "bad_rate.yaml:[0-9]*: .*std_rate.*>= 0 Hz" "$out/bad_rate.log" || fail "no message naming std_rate"
 # NaN readings are skipped and counted; a row whose time goes backwards is dropped by the
 # session reader and reported; the rest is estimated.
 mkdir -p "$out/damaged" && cp "$out/five_bar/session.yaml" "$out/five_bar/truth.csv" "$out/damaged/"

@@ -12,6 +12,7 @@
 #include "twin/observer/chassis_states.hpp"
 #include "twin/observer/scenario.hpp"
 #include "twin/observer/sensor.hpp"
+#include "twin/observer/state_outputs.hpp"
 
 namespace {
 
@@ -241,6 +242,42 @@ TEST(ChassisStates, ReadsARigidMotionInChassisAxes) {
   EXPECT_NEAR(v[5], 0.5, 1e-12);
   EXPECT_NEAR(v[6], std::atan2(1.0, 10.0), 1e-12);
   EXPECT_THROW(observer::ChassisStates(*car, "trailer"), std::invalid_argument);
+}
+
+// twin/state's named outputs: the chassis states, then the model file's outputs, then the
+// force elements' quantities; a selection by shell patterns keeps their order and values.
+TEST(StateOutputs, ChassisModelOutputsAndForceElementsInOneListAndSelectedByPattern) {
+  auto car = load("twin/models/bywire_car.yaml");
+  mbs::Data d(*car);
+  auto integ = mbs::make_integrator(car, mbs::options_from(car->solver));
+  integ->initialize(d);
+  const observer::StateOutputs all(*car, "chassis");
+  const auto& n = all.names();
+  ASSERT_GT(n.size(), 7u);
+  EXPECT_EQ(n[0], "forward_velocity");
+  EXPECT_EQ(all.csv_names()[0], "chassis:forward_velocity");
+  const auto index = [&](const std::string& name) { return static_cast<std::size_t>(std::find(n.begin(), n.end(), name) - n.begin()); };
+  for (const char* name : {"cog.x", "acceleration.z", "spin_fl", "tire_fl.Fz", "tire_rr.slip_angle", "spring_fr.deflection"})
+    EXPECT_LT(index(name), n.size()) << name;
+  EXPECT_LT(index("cog.x"), index("tire_fl.Fz"));  // the model's outputs before the elements'
+  EXPECT_EQ(all.csv_names()[index("tire_fl.Fz")], "out:tire_fl.Fz");
+  EXPECT_EQ(all.units()[index("tire_fl.Fz")], "N");
+  EXPECT_EQ(all.units()[index("acceleration.z")], "m/s^2");
+  const std::vector<double> v = all.read(d);
+  EXPECT_GT(v[index("tire_fl.Fz")], 1000.0);  // standing on its wheels
+
+  const observer::StateOutputs some(*car, "chassis", {"tire_*.Fz", "yaw_rate"});
+  EXPECT_EQ(some.names(), (std::vector<std::string>{"yaw_rate", "tire_fl.Fz", "tire_fr.Fz", "tire_rl.Fz", "tire_rr.Fz"}));
+  const std::vector<double> w = some.read(d);
+  ASSERT_EQ(w.size(), 5u);
+  for (std::size_t k = 0; k < w.size(); ++k) EXPECT_EQ(w[k], v[index(some.names()[k])]) << some.names()[k];
+  try {
+    observer::StateOutputs(*car, "chassis", {"tyre_*"});
+    ADD_FAILURE() << "a pattern matching nothing was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'tyre_*' matches none"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("tire_fl.Fz"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ChassisStates, TheSmallCarTurnedFromWorldAxes) {

@@ -15,10 +15,17 @@ ForceOutputs::ForceOutputs(const Model& m) : m_(&m) {
   }
 }
 
-void ForceOutputs::read(const Data& d, double* out) const {
+void ForceOutputs::read(const Data& d, double* out, const std::vector<bool>* wanted) const {
   const EvalContext x = context_of(d);  // outside a step: each element answers for its current state
-  for (std::size_t k = 0; k < elements_.size(); ++k)
+  for (std::size_t k = 0; k < elements_.size(); ++k) {
+    if (wanted) {
+      const std::size_t end = k + 1 < elements_.size() ? offset_[k + 1] : names_.size();
+      bool any = false;
+      for (std::size_t i = offset_[k]; i < end && !any; ++i) any = (*wanted)[i];
+      if (!any) continue;
+    }
     m_->forces[static_cast<std::size_t>(elements_[k])]->report(x, out + offset_[k]);
+  }
 }
 
 }  // namespace twin::mbs

@@ -18,8 +18,10 @@ class ForceOutputs {
   const std::vector<std::string>& names() const { return names_; }
   const std::vector<std::string>& units() const { return units_; }
   // size() values at the state d (its time, coordinates, velocities, inputs and the force
-  // elements' own states, as the last step left them), written to out.
-  void read(const Data& d, double* out) const;
+  // elements' own states, as the last step left them), written to out. With `wanted`
+  // (size(), by output), an element none of whose outputs is wanted is not evaluated (its
+  // entries of out are left as they are).
+  void read(const Data& d, double* out, const std::vector<bool>* wanted = nullptr) const;
 
  private:
   const Model* m_;

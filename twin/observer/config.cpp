@@ -63,7 +63,7 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   }
   ObserverConfig c;
   c.source = source_name;
-  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth", "inputs", "chassis", "model_changes"},
+  r.keys(root, {"format", "description", "filter", "initial_sigma", "sensors", "truth", "inputs", "chassis", "outputs", "model_changes"},
          "the observer file");
   if (!root["format"] || root["format"].as<std::string>() != kObserverFormat)
     r.fail(root["format"] ? root["format"] : root, std::string("field 'format': expected ") + kObserverFormat);
@@ -223,6 +223,18 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
     }
   }
   if (root["chassis"]) c.chassis = r.text(root["chassis"], "chassis");
+  if (const auto out = root["outputs"]) {
+    r.keys(out, {"std_rate", "select"}, "'outputs'");
+    if (const auto sel = out["select"]) {
+      if (!sel.IsSequence()) r.fail(sel, "field 'select': expected a list of output names or patterns (tire_*.Fz, spring_*, forward_velocity)");
+      for (const auto& item : sel) c.output_select.push_back(r.text(item, "select"));
+    }
+    if (out["std_rate"]) {
+      c.output_std_rate = r.number(out["std_rate"], "std_rate");
+      if (!(c.output_std_rate >= 0.0) || !std::isfinite(c.output_std_rate))
+        r.fail(out["std_rate"], "field 'std_rate': must be >= 0 Hz (0: at every state)");
+    }
+  }
   if (const auto mc = root["model_changes"]) {
     if (!mc.IsSequence()) r.fail(mc, "'model_changes': expected a list of PATH=VALUE (as twinctl --set takes them)");
     for (const auto& item : mc) {

@@ -68,6 +68,13 @@ struct ObserverConfig {
   // The body whose velocities, angular rates and sideslip the estimate reports
   // (ChassisStates; "": none).
   std::string chassis;
+  // How often, in source time, the standard deviations of the state's named outputs
+  // (StateOutputs: tire forces, travel, ...) are computed again (Hz; 0: at every state).
+  // Each costs 2n + 1 evaluations of every output, n the filter's state coordinates; the
+  // covariance moves far slower than a 1 kHz update rate.
+  double output_std_rate = 100.0;
+  // Which of them twin/state carries: names or shell patterns (tire_*.Fz); empty: all.
+  std::vector<std::string> output_select;
 };
 
 // The filter options of the file for a model: matrix-R with the model's solver settings,

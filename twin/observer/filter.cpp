@@ -348,8 +348,10 @@ std::vector<double> Filter::std_of(const std::function<std::vector<double>(const
   const auto m = static_cast<Eigen::Index>(f0.size());
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, 2 * n);
   std_scratch_ = d_;
-  // Central differences along each direction, a step of 1e-6 of the coordinates' and the
-  // velocities' scale: truncation ~1e-12 relative, far below any standard deviation.
+  // Forward differences along each direction, a step of 1e-6 of the coordinates' and the
+  // velocities' scale: truncation ~1e-6 relative (of a standard deviation, far below what
+  // P itself is known to), at half the evaluations of central differences (the tire forces
+  // of a car's outputs cost more than its filter update otherwise).
   const double sq = 1e-6 * std::max(1.0, d_.q.lpNorm<Eigen::Infinity>());
   const double sv = 1e-6 * std::max(1.0, d_.qd.lpNorm<Eigen::Infinity>());
   for (Eigen::Index k = 0; k < n; ++k) {
@@ -359,11 +361,9 @@ std::vector<double> Filter::std_of(const std::function<std::vector<double>(const
       const double h = block == 0 ? sq : sv;
       x = x0 + h * T.col(k);
       const std::vector<double> up = f(std_scratch_);
-      x = x0 - h * T.col(k);
-      const std::vector<double> down = f(std_scratch_);
       x = x0;
       for (Eigen::Index i = 0; i < m; ++i)
-        J(i, block * n + k) = (up[static_cast<std::size_t>(i)] - down[static_cast<std::size_t>(i)]) / (2.0 * h);
+        J(i, block * n + k) = (up[static_cast<std::size_t>(i)] - f0[static_cast<std::size_t>(i)]) / h;
     }
   }
   const Eigen::MatrixXd JP = J * P_.topLeftCorner(2 * n, 2 * n);

@@ -140,8 +140,8 @@ class Filter {
   // R = dq/dz, velocities through R on zd (their first-order dependence on the positions,
   // V dz, left out); dependent coordinates: P's own diagonal.
   void coordinate_std(Eigen::VectorXd& q_std, Eigen::VectorXd& qd_std);
-  // Standard deviations of f(estimate) (m values), J P J^T with J by central differences of
-  // f along the state's directions (each column of R on q and on qd). The estimate is not
+  // Standard deviations of f(estimate) (m values), J P J^T with J by forward differences of
+  // f along the state's directions (each column of R on q and on qd: 2n + 1 evaluations). The estimate is not
   // changed; f must not keep the perturbed states.
   std::vector<double> std_of(const std::function<std::vector<double>(const mbs::Data&)>& f);
 

@@ -23,9 +23,11 @@ namespace twin::observer {
 
 class StateOutputs {
  public:
-  // chassis_body "": no chassis states. Throws std::invalid_argument on an unknown chassis
-  // body, or when two outputs would share a name.
-  StateOutputs(const mbs::Model& m, const std::string& chassis_body);
+  // chassis_body "": no chassis states. select: the names or shell patterns (tire_*.Fz) of
+  // the outputs to keep, empty: all. Throws std::invalid_argument on an unknown chassis
+  // body, a pattern that matches no output (naming the outputs there are), or when two
+  // outputs would share a name.
+  StateOutputs(const mbs::Model& m, const std::string& chassis_body, const std::vector<std::string>& select = {});
   std::size_t size() const { return names_.size(); }
   bool empty() const { return names_.empty(); }
   // Names on twin/state: "forward_velocity", "cog.x", "tire_fl.Fz".
@@ -38,11 +40,14 @@ class StateOutputs {
 
   // size() values at the state d.
   std::vector<double> read(const mbs::Data& d) const;
-  // The values at the filter's estimate and their standard deviations.
+  // The values at the filter's estimate, and their standard deviations, computed again
+  // when std_period_s of source time has passed since out's last (0: every time; out's
+  // first, or when time went back); in between out keeps the last.
   struct Values {
     std::vector<double> value, std;
+    double std_time = 0.0;  // s, the estimate's time of std
   };
-  void evaluate(Filter& f, Values& out) const;
+  void evaluate(Filter& f, Values& out, double std_period_s) const;
 
  private:
   const mbs::Model* m_;
@@ -51,6 +56,10 @@ class StateOutputs {
   std::size_t n_chassis_ = 0, n_model_ = 0;
   std::vector<std::string> names_, csv_names_, units_;
   std::vector<bool> has_std_;
+  std::vector<std::size_t> keep_;  // of all outputs, the selected (empty: all)
+  std::size_t n_all_ = 0;
+  bool need_chassis_ = true, need_model_ = true;
+  std::vector<bool> force_wanted_;  // by force output (empty: all)
 };
 
 }  // namespace twin::observer
