@@ -140,12 +140,13 @@ int run_observer_service(const ObserverServiceOptions& o) {
   const auto wall_start = Clock::now();
   double source_advanced = 0.0;  // s of source time the engines advanced, all vehicles
   twin::msg::EstimatedState state_msg;
-  twin::msg::Innovation innovation_msg;
   // The innovations of the updates of one advance, written after its states: a state's
   // latency does not wait for the innovations of the updates before it in a burst (at
-  // 1 kHz over SHM, p99 beyond the filter 1.4-1.6 ms against 3.8-4.0 ms interleaved; the
-  // replay's real-time factor pays ~10 %: docs/performance.md).
+  // 1 kHz over SHM, p99 beyond the filter 1.4-1.6 ms against 3.8-4.0 ms interleaved:
+  // docs/performance.md). The first n_pending are this advance's (the messages are kept
+  // for their storage).
   std::vector<twin::msg::Innovation> pending_innovations;
+  std::size_t n_pending = 0;
   Clock::time_point newest_arrival = Clock::now();
 
   Eigen::VectorXd q_std, qd_std;
@@ -211,38 +212,46 @@ int run_observer_service(const ObserverServiceOptions& o) {
       publish_state(v, u.t_ns);
       v.last_state_ns = u.t_ns;
     }
-    // twin/innovation: one sample per reading used (the outcome lists the finite ones).
-    for (std::size_t a = 0, k = 0; a < u.readings.size() && k < u.outcome.innovation.size(); ++a) {
+    // twin/innovation: one sample per update, with each reading it took (the outcome lists
+    // the finite ones, in order; an update of none has no innovation).
+    if (u.outcome.innovation.empty()) return;
+    if (n_pending == pending_innovations.size()) pending_innovations.emplace_back();
+    twin::msg::Innovation& m = pending_innovations[n_pending++];
+    m.vehicle_id(v.vehicle);
+    m.header().session_id(v.session);
+    m.header().sequence_number(++v.seq_innovation);
+    m.header().source_time_ns(u.t_ns);
+    auto& readings = m.readings();
+    readings.resize(u.outcome.innovation.size());
+    for (std::size_t a = 0, k = 0; a < u.readings.size() && k < readings.size(); ++a) {
       const observer::Measurement& r = u.readings[a];
       if (!std::isfinite(r.value)) continue;
-      const auto& spec = v.engine->config().sensors[static_cast<std::size_t>(r.sensor)];
-      innovation_msg.vehicle_id(v.vehicle);
-      innovation_msg.header().session_id(v.session);
-      innovation_msg.header().sequence_number(++v.seq_innovation);
-      innovation_msg.header().source_time_ns(u.t_ns);
-      innovation_msg.sensor(spec.spec.name);
-      innovation_msg.channel_id(0);
-      const double nu = u.outcome.innovation[k], s = u.outcome.innovation_var[k];
-      innovation_msg.measured({r.value});
-      innovation_msg.predicted({r.value - nu});
-      innovation_msg.innovation({nu});
-      innovation_msg.innovation_std({std::sqrt(s)});
-      innovation_msg.nis(nu * nu / s);
-      innovation_msg.dof(1);
-      innovation_msg.rejected(!u.outcome.accepted[k]);
-      pending_innovations.push_back(innovation_msg);
+      twin::msg::SensorInnovation& x = readings[k];
+      x.sensor(v.engine->config().sensors[static_cast<std::size_t>(r.sensor)].spec.name);
+      x.channel_id(v.engine->channel_of(r.sensor));
+      const double nu = u.outcome.innovation[k], var = u.outcome.innovation_var[k];
+      x.measured(r.value);
+      x.predicted(r.value - nu);
+      x.innovation(nu);
+      x.innovation_std(std::sqrt(var));
+      x.nis(nu * nu / var);
+      x.rejected(!u.outcome.accepted[k]);
       ++k;
     }
+    m.nis(u.outcome.nis);
+    m.dof(static_cast<std::uint32_t>(u.outcome.used));
   };
 
   const auto advance = [&](VehicleTwin& v, bool flush) {
     const double t0 = v.engine->started() ? v.engine->filter().estimate().t : 0.0;
     v.engine->advance(flush, [&](const EngineUpdate& u) { on_update(v, u); });
     if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
-    for (auto& m : pending_innovations)
+    for (std::size_t k = 0; k < n_pending; ++k) {
+      auto& m = pending_innovations[k];
       if (w_innovation.write(m, m.header().source_time_ns(), stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
         ++published_innovations;
-    pending_innovations.clear();
+    }
+    n_pending = 0;
   };
 
   const auto refresh_snapshot = [&](bool final) {

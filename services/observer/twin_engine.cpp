@@ -61,8 +61,12 @@ void TwinEngine::set_channels(const std::map<std::uint32_t, std::string>& names,
   sensor_of_.clear();
   input_of_.clear();
   role_input_.clear();
-  for (std::size_t k = 0; k < cfg_.sensors.size(); ++k)
-    sensor_of_[find(cfg_.sensors[k].channel, "sensor '" + cfg_.sensors[k].spec.name + "'")] = static_cast<int>(k);
+  channel_of_sensor_.assign(cfg_.sensors.size(), 0);
+  for (std::size_t k = 0; k < cfg_.sensors.size(); ++k) {
+    const std::uint32_t c = find(cfg_.sensors[k].channel, "sensor '" + cfg_.sensors[k].spec.name + "'");
+    sensor_of_[c] = static_cast<int>(k);
+    channel_of_sensor_[k] = c;
+  }
   // Model inputs <- channels (the observer file's, else bywire.<input>): samples of the
   // channel, or the by-wire command's field when the channel carries a role.
   const std::vector<std::string> inputs = observer::input_channels(cfg_, *model_);

@@ -94,6 +94,8 @@ class TwinEngine {
   std::int64_t last_applied_ns() const { return last_applied_ns_; }
   // The model's inputs as the filter sees them (for an open-loop run beside it).
   const LiveInputs& inputs() const { return inputs_; }
+  // The catalog channel a sensor (its index in the observer file) reads (set_channels).
+  std::uint32_t channel_of(int sensor) const { return channel_of_sensor_.at(static_cast<std::size_t>(sensor)); }
   const std::string& last_problem() const { return problem_; }
   // The state the filter started from, once started: the model's initial state (settled for
   // the observer file's filter.settle at the first inputs) at the first sample's time. (A
@@ -109,6 +111,7 @@ class TwinEngine {
   LiveInputs inputs_;
   ReorderBuffer buffer_;
   std::map<std::uint32_t, int> sensor_of_, input_of_;  // channel -> sensor / model input
+  std::vector<std::uint32_t> channel_of_sensor_;       // sensor -> its channel
   std::vector<std::pair<std::uint32_t, int>> role_input_;  // by-wire field bit -> model input
   bool started_ = false;
   std::int64_t origin_ns_ = 0;

@@ -141,8 +141,10 @@ function otherTopics(t0) {
       coordinate_names: ["x", "y", "yaw"], q: new Float64Array([1, 2, 0.5]), qd: new Float64Array([1.4, 0, 0.1]),
       q_std: new Float64Array([0.01, 0.01, 0.002]), qd_std: new Float64Array(0), outputs: [nv("sideslip", 0.01, "rad")],
       real_time_factor: 12.5, latency_ms: 0.8 }],
-    ["twin/innovation", { vehicle_id: VEHICLE_ID, sensor: "imu", channel_id: 1, measured: [0.1], predicted: [0.09],
-      innovation: [0.01], innovation_std: [0.02], nis: 0.25, dof: 1, rejected: false }],
+    ["twin/innovation", { vehicle_id: VEHICLE_ID, readings: [
+      { sensor: "gz", channel_id: 1, measured: 0.1, predicted: 0.09, innovation: 0.01, innovation_std: 0.02, nis: 0.25, rejected: false },
+      { sensor: "ax", channel_id: 2, measured: -1.5, predicted: 2.5, innovation: -4, innovation_std: 0.5, nis: 64, rejected: true }],
+      nis: 0.25, dof: 1 }],
     ["twin/terrain/mesh", { vehicle_id: "", tile_x: -1, tile_y: 2, map_id: "track", frame: "map", origin_x: -10,
       origin_y: 20, origin_z: 0.5, tile_size_m: 10, tile_count: 4, vertices: new Float32Array([0, 0, 0, 1, 0, 0, 0, 1, 0.25]),
       triangles: new Uint32Array([0, 1, 2]), friction: new Float32Array([0.9]) }],

@@ -63,12 +63,13 @@ live_offline scooter "$root/twin/models/scooter.yaml" "$root/examples/observers/
 "$TWIN_BIN/twinctl" mcap info --json "$out/car.mcap" > "$out/info.json" || fail "mcap info exited $?"
 rows=$(( $(wc -l < "$out/car.live.csv") - 1 ))
 used=$(python3 -c "import csv, sys; print(sum(int(r['used']) for r in csv.DictReader(open(sys.argv[1]))))" "$out/car.live.csv")
+with_readings=$(python3 -c "import csv, sys; print(sum(1 for r in csv.DictReader(open(sys.argv[1])) if any(k.startswith('innovation:') and v not in ('', 'nan') for k, v in r.items())))" "$out/car.live.csv")
 n_state=$(jq -r '.topics["twin/state"].messages' "$out/info.json")
 n_innov=$(jq -r '.topics["twin/innovation"].messages' "$out/info.json")
-echo "updates $rows, readings used $used; recorded twin/state $n_state, twin/innovation $n_innov"
-# twin/innovation is a stream (reliable, every sample): one per reading used. twin/state
+echo "updates $rows ($with_readings with readings), readings used $used; recorded twin/state $n_state, twin/innovation $n_innov"
+# twin/innovation is a stream (reliable, every sample): one per update with readings. twin/state
 # keeps the last 16 per reader: a recorder that falls behind on a loaded host loses older
 # states by the profile's design (CI, 2026-12-17: 8 of 1500), never more than it was sent.
-expect_eq "twin/innovation messages (one per reading used)" "$n_innov" "$used"
+expect_eq "twin/innovation messages (one per update with readings)" "$n_innov" "$with_readings"
 [ "$n_state" -le "$rows" ] || fail "more states recorded ($n_state) than updates ($rows)"
 below "states recorded against 90 % of the updates" "$(( rows * 9 / 10 ))" "$((n_state + 1))"
