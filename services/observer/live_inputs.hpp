@@ -37,8 +37,12 @@ class LiveInputs {
   void set_origin(std::int64_t origin_ns) { origin_ns_ = origin_ns; }
   bool empty() const { return inputs_.empty(); }
   int size() const { return static_cast<int>(inputs_.size()); }
-  // Samples of input i so far.
+  // Samples of input i so far, and the time of its newest (INT64_MIN: none).
   std::size_t samples(int input) const { return inputs_[static_cast<std::size_t>(input)].t_ns.size(); }
+  std::int64_t newest_ns(int input) const {
+    const auto& t = inputs_[static_cast<std::size_t>(input)].t_ns;
+    return t.empty() ? INT64_MIN : t.back();
+  }
   // d.input_value, input_rate (linear: the slope of the segment that ends at t; held: 0)
   // and input_accel (0) at t s from the origin.
   void evaluate(double t, mbs::Data& d) const;

@@ -1,5 +1,7 @@
 #include "services/observer/reorder_buffer.hpp"
 
+#include <algorithm>
+
 namespace twin::services {
 
 bool ReorderBuffer::push(const TimedSample& s) {
@@ -15,9 +17,9 @@ bool ReorderBuffer::push(const TimedSample& s) {
   return true;
 }
 
-void ReorderBuffer::release(bool flush, std::vector<TimedSample>& out) {
+void ReorderBuffer::release(bool flush, std::vector<TimedSample>& out, std::int64_t limit) {
   if (heap_.empty()) return;
-  const std::int64_t horizon = flush ? INT64_MAX : newest_ - window_ns_;
+  const std::int64_t horizon = flush ? INT64_MAX : std::min(newest_ - window_ns_, limit);
   while (!heap_.empty() && heap_.top().first.t_ns <= horizon) {
     out.push_back(heap_.top().first);
     released_until_ = heap_.top().first.t_ns;

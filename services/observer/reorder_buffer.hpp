@@ -29,8 +29,8 @@ class ReorderBuffer {
   // False (and counted late) when t is before what was already released.
   bool push(const TimedSample& s);
   // Moves into `out` (appending, in (time, channel) order) every sample at or before the
-  // newest time seen minus the window; with `flush`, every sample.
-  void release(bool flush, std::vector<TimedSample>& out);
+  // newest time seen minus the window, and at or before `limit`; with `flush`, every sample.
+  void release(bool flush, std::vector<TimedSample>& out, std::int64_t limit = INT64_MAX);
   // The released horizon: every sample at or before it has been released.
   std::int64_t released_until() const { return released_until_; }
   std::int64_t newest() const { return newest_; }

@@ -1,11 +1,12 @@
 // twin-observer over DDS: twin/catalog + twin/sensors + twin/bywire -> TwinEngine (one per
 // vehicle and session) -> twin/state, twin/innovation, twin/health.
 //
-// One thread takes every reader's samples in turn (no listeners: the engines need no
-// locks), advances the engines past what their reorder windows have closed on, and
-// publishes. A session ends when the twin-ingest that sends it reports FINISHED or FAILED
-// on twin/health (it does so once every reader acknowledged its samples: one more pass
-// over the readers takes the last of them), when a new session of the vehicle begins,
+// A receiver thread takes the readers' samples as they come (input_receiver.hpp); the
+// engine thread works through them in that order (the engines need no locks), advances
+// the engines past what their reorder windows have closed on, and publishes. A session
+// ends when the twin-ingest that sends it reports FINISHED or FAILED on twin/health (it
+// does so once every reader acknowledged its samples, and the receiver queues it after
+// them), when a new session of the vehicle begins,
 // after --idle-timeout, or on a signal; its engine then applies everything it holds.
 #include <algorithm>
 #include <chrono>
@@ -29,6 +30,7 @@
 #include "services/common/shutdown.hpp"
 #include "services/common/typed_io.hpp"
 #include "services/observer/estimate_csv.hpp"
+#include "services/observer/input_receiver.hpp"
 #include "services/observer/observer_service.hpp"
 #include "services/observer/twin_engine.hpp"
 #include "twin/observer/state_outputs.hpp"
@@ -41,6 +43,9 @@ using Clock = std::chrono::steady_clock;
 constexpr std::string_view kInnovation = "twin/innovation";
 // Batches of a vehicle whose catalog has not come yet are kept, up to this many.
 constexpr std::size_t kPendingBatches = 100000;
+// Inputs taken off the readers and not yet worked through (InputReceiver's bound): about
+// 10 s of the car's stream at full rate.
+constexpr std::size_t kQueuedInputs = 8192;
 
 struct VehicleTwin {
   std::string vehicle, session;
@@ -105,6 +110,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
   // (what the service adds: queueing, publishing, the CSV), for --summary-json.
   std::vector<double> run_latency_ms, run_overhead_ms;
   double filter_at_arrival = 0.0;  // s of filter compute, all vehicles, at the newest arrival
+  InputReceiver* receiver_ptr = nullptr;  // (made once the handlers it feeds are)
   Clock::time_point percentiles_at = Clock::now();
   dds::HealthReporter health(node, o.vehicle, "", [&] {
     std::lock_guard lock(snapshot_mutex);
@@ -203,6 +209,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     observer::Filter& f = v.engine->filter();
+    if (receiver_ptr) receiver_ptr->set_filter_clock(filter_total());
     const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
     const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
     // The outputs and their standard deviations, once for the CSV row and the state.
@@ -327,7 +334,6 @@ int run_observer_service(const ObserverServiceOptions& o) {
   };
 
   // Resolves a vehicle's catalog into a new engine (a new session ends the old one).
-  twin::msg::Catalog catalog_msg;
   const auto on_catalog = [&](const twin::msg::Catalog& c) -> bool {
     const std::string vehicle(c.vehicle_id()), session(c.header().session_id());
     if (!o.vehicle.empty() && vehicle != o.vehicle) return false;
@@ -361,68 +367,64 @@ int run_observer_service(const ObserverServiceOptions& o) {
     v.last_data = Clock::now();
   };
 
-  twin::msg::SensorBatch batch_msg;
-  twin::msg::ByWireCommand bywire_msg;
-  twin::msg::Health health_msg;
-  dds::RawSample raw;
+  // The inputs, as they arrive, off the readers on the receiver's thread (input_receiver.hpp).
+  InputReceiver receiver(r_catalog, r_sensors, r_bywire, r_health, kQueuedInputs);
+  receiver_ptr = &receiver;
+  std::vector<InputReceiver::Item> items;
   int status = 0;
-  const auto take_data = [&]() -> std::size_t {
-    std::size_t n = dds::drain<twin::msg::CatalogPubSubType>(r_catalog, raw, catalog_msg, [&](const twin::msg::Catalog& c) {
-      if (!on_catalog(c)) return;
-      auto p = pending.find(std::string(c.vehicle_id()));
+  std::vector<std::string> ended;  // vehicles whose producer reported the end ("": all)
+  std::set<std::string> finished_early;  // vehicles whose producer finished before their catalog came
+  const auto on_item = [&](const InputReceiver::Item& item) {
+    if (const auto* c = std::get_if<twin::msg::Catalog>(&item.msg)) {
+      if (!on_catalog(*c)) return;
+      auto p = pending.find(std::string(c->vehicle_id()));
       if (p == pending.end()) return;
       for (const auto& b : p->second)
-        if (std::string(b.header().session_id()) == std::string(c.header().session_id())) on_batch(twins[p->first], b);
+        if (std::string(b.header().session_id()) == std::string(c->header().session_id())) on_batch(twins[p->first], b);
       pending.erase(p);
-    });
-    n += dds::drain<twin::msg::SensorBatchPubSubType>(r_sensors, raw, batch_msg, [&](const twin::msg::SensorBatch& b) {
-      newest_arrival = Clock::now();
-      filter_at_arrival = filter_total();
-      const std::string vehicle(b.vehicle_id());
+    } else if (const auto* b = std::get_if<twin::msg::SensorBatch>(&item.msg)) {
+      newest_arrival = item.arrival;
+      filter_at_arrival = item.filter_seconds;
+      const std::string vehicle(b->vehicle_id());
       if (!o.vehicle.empty() && vehicle != o.vehicle) return;
       auto it = twins.find(vehicle);
-      if (it == twins.end() || it->second.session != std::string(b.header().session_id())) {
+      if (it == twins.end() || it->second.session != std::string(b->header().session_id())) {
         auto& q = pending[vehicle];
-        if (q.size() < kPendingBatches) q.push_back(b);
+        if (q.size() < kPendingBatches) q.push_back(*b);
         else ++dropped_pending;
         return;
       }
-      on_batch(it->second, b);
-    });
-    n += dds::drain<twin::msg::ByWireCommandPubSubType>(r_bywire, raw, bywire_msg, [&](const twin::msg::ByWireCommand& c) {
-      auto it = twins.find(std::string(c.vehicle_id()));
+      on_batch(it->second, *b);
+    } else if (const auto* c = std::get_if<twin::msg::ByWireCommand>(&item.msg)) {
+      auto it = twins.find(std::string(c->vehicle_id()));
       if (it == twins.end()) return;
       VehicleTwin& v = it->second;
       ingest::ByWireSample s;
-      s.time_ns = c.header().source_time_ns();
-      s.present = c.present();
-      s.steering_angle_rad = c.steering_angle_rad();
-      s.throttle = c.throttle();
-      s.brake_pressure_pa = c.brake_pressure_pa();
-      s.speed_command_mps = c.speed_command_mps();
+      s.time_ns = c->header().source_time_ns();
+      s.present = c->present();
+      s.steering_angle_rad = c->steering_angle_rad();
+      s.throttle = c->throttle();
+      s.brake_pressure_pa = c->brake_pressure_pa();
+      s.speed_command_mps = c->speed_command_mps();
       v.engine->add_bywire(s);
       ++v.bywire_samples;
       v.last_data = Clock::now();
-    });
-    return n;
-  };
-  std::vector<std::string> ended;  // vehicles whose producer reported the end ("": all)
-  std::set<std::string> finished_early;  // vehicles whose producer finished before their catalog came
-  const auto take_health = [&] {
-    dds::drain<twin::msg::HealthPubSubType>(r_health, raw, health_msg, [&](const twin::msg::Health& h) {
-      if (std::string(h.service()).rfind("twin-ingest", 0) != 0) return;
-      if (h.status() == twin::msg::HEALTH_FINISHED || h.status() == twin::msg::HEALTH_FAILED) ended.push_back(std::string(h.vehicle_id()));
-    });
+    } else if (const auto* h = std::get_if<twin::msg::Health>(&item.msg)) {
+      if (std::string(h->service()).rfind("twin-ingest", 0) != 0) return;
+      if (h->status() == twin::msg::HEALTH_FINISHED || h->status() == twin::msg::HEALTH_FAILED) ended.push_back(std::string(h->vehicle_id()));
+    }
   };
 
   try {
+    std::size_t n = 0;
     while (!stop()) {
-      take_health();
-      const std::size_t n = take_data();
+      // (Waits up to 1 ms for the first input when the last pass had none.)
+      items.clear();
+      n = receiver.take(items, std::chrono::microseconds(n == 0 ? 1000 : 0));
+      for (const auto& item : items) on_item(item);
       for (auto& [id, v] : twins)
         if (!v.ended) advance(v, false);
       if (!ended.empty()) {
-        take_data();
         for (const auto& e : ended) {
           bool known = false;
           for (auto& [id, v] : twins)
@@ -451,7 +453,6 @@ int run_observer_service(const ObserverServiceOptions& o) {
       for (const auto& [id, v] : twins) all_ended = all_ended && v.ended;
       if (o.exit_on_end && all_ended) break;
       if (o.duration_s > 0 && std::chrono::duration<double>(Clock::now() - wall_start).count() >= o.duration_s) break;
-      if (n == 0) dds::Shutdown::wait_for(std::chrono::milliseconds(1));
     }
     for (auto& [id, v] : twins) end_session(v, stop() ? "stopped" : "duration reached");
     refresh_snapshot(true);

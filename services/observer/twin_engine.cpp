@@ -130,7 +130,18 @@ void TwinEngine::settle(mbs::Data& d, double t0) const {
 
 int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&)>& on_update) {
   ready_.clear();
-  buffer_.release(flush, ready_);
+  // The readings wait for the model's inputs of their time: a vehicle's commands come on
+  // their own topic, and a sensor stream that runs ahead of them (a replay at full speed
+  // does, by far more than the window) would step the model on commands it has not got
+  // yet. An input whose samples stopped silence_s before the sensors' newest is taken as
+  // stopped (held from then on) and waited for no longer.
+  std::int64_t limit = INT64_MAX;
+  if (!flush)
+    for (int i = 0; i < inputs_.size(); ++i) {
+      const std::int64_t t = inputs_.newest_ns(i);
+      if (t != INT64_MIN && buffer_.newest() - t <= silence_ns_) limit = std::min(limit, t);
+    }
+  buffer_.release(flush, ready_, limit);
   if (ready_.empty()) return 0;
   if (!started_) {
     // The clock from the first sample, and the filter started with the inputs known by

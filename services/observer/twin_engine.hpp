@@ -31,6 +31,8 @@ struct EngineOptions {
   double reorder_window_s = 0.05;  // a sample waits for samples this much newer
   // A sensor with no sample applied for this long (source time) while others go on is
   // silent: the filter predicts on without it (its uncertainty grows), and health says so.
+  // Readings wait for the model's inputs of their time, unless an input's samples stopped
+  // this long before the newest reading (then it is held and no longer waited for).
   double silence_s = 0.5;
   InputHold inputs = InputHold::linear;
   std::string filter;  // "": the observer file's kind

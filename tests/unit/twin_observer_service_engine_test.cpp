@@ -125,6 +125,44 @@ TEST(TwinEngine, OutOfOrderWithinTheWindowGivesTheSameEstimatesAsInOrder) {
   EXPECT_EQ(f->estimate().q, in_order.q);
 }
 
+// The car's by-wire commands on their own topic run behind its sensors: the readings wait
+// for the commands of their time, and give the estimates of the commands in order; once
+// the commands stop for the silence time the readings go on, the last command held.
+TEST(TwinEngine, ReadingsWaitForTheCommandsOfTheirTimeUntilTheCommandsStop) {
+  const observer::ObserverConfig cfg = observer::load_observer_config(std::string(TWIN_SOURCE_DIR) + "/examples/observers/bywire_car_imu_wheels.yaml");
+  const auto model = load_filter_model(std::string(TWIN_SOURCE_DIR) + "/twin/models/bywire_car.yaml", {}, cfg);
+  std::map<std::uint32_t, std::string> channels;
+  for (std::size_t k = 0; k < cfg.sensors.size(); ++k) channels[static_cast<std::uint32_t>(k)] = cfg.sensors[k].channel;
+  const std::vector<std::string> inputs = observer::input_channels(cfg, *model);
+  for (std::size_t i = 0; i < inputs.size(); ++i) channels[static_cast<std::uint32_t>(100 + i)] = inputs[i];
+  // 1.2 s of readings at 1 kHz (the model's standing state read without noise: the values
+  // do not matter here) and commands at 100 Hz: straight, throttle off.
+  constexpr std::int64_t kEpoch = 1'700'000'000'000'000'000LL;
+  const auto command = [&](TwinEngine& e, std::int64_t t) {
+    for (std::size_t i = 0; i < inputs.size(); ++i) e.add(static_cast<std::uint32_t>(100 + i), t, 0.0);
+  };
+  const auto readings = [&](TwinEngine& e, std::int64_t t) {
+    for (std::size_t k = 0; k < cfg.sensors.size(); ++k) e.add(static_cast<std::uint32_t>(k), t, k == 2 ? 9.81 : 0.0);
+  };
+  EngineOptions o;  // window 0.05 s, silence 0.5 s
+  TwinEngine e(model, cfg, o);
+  e.set_channels(channels, "car");
+  std::vector<std::int64_t> updates;
+  const auto keep = [&](const EngineUpdate& u) { updates.push_back(u.t_ns); };
+  command(e, kEpoch);
+  for (std::int64_t ms = 1; ms <= 300; ++ms) readings(e, kEpoch + ms * 1'000'000);
+  e.advance(false, keep);
+  EXPECT_TRUE(updates.empty()) << "stepped to " << updates.back() - kEpoch << " ns on a command of t = 0";
+  for (std::int64_t ms = 10; ms <= 200; ms += 10) command(e, kEpoch + ms * 1'000'000);
+  e.advance(false, keep);
+  ASSERT_FALSE(updates.empty());
+  EXPECT_EQ(updates.back(), kEpoch + 200'000'000);  // up to the newest command, not to 300 - 50 ms
+  // The commands stop at 0.2 s; at 0.75 s of readings they have been silent 0.55 s.
+  for (std::int64_t ms = 301; ms <= 750; ++ms) readings(e, kEpoch + ms * 1'000'000);
+  e.advance(false, keep);
+  EXPECT_EQ(updates.back(), kEpoch + 700'000'000);  // the window's worth behind the newest reading
+}
+
 TEST(TwinEngine, SamplesOlderThanTheWindowAreCountedLateAndNotApplied) {
   const FiveBarSession s;
   // Every 25th reading of crank a arrives 100 ms late (20 steps), beyond the 50 ms window.
