@@ -31,7 +31,7 @@ std::size_t InputReceiver::drain(DataReader* r, std::vector<Item>& into) {
   dds::RawSample raw;
   typename PubSubType::type msg;
   return dds::drain<PubSubType>(r, raw, msg, [&](const typename PubSubType::type& m) {
-    into.push_back(Item{m, Clock::now(), filter_clock_.load(std::memory_order_relaxed)});
+    into.push_back(Item{m, Clock::now(), filter_clock_.load(std::memory_order_relaxed), output_clock_.load(std::memory_order_relaxed)});
   });
 }
 

@@ -38,9 +38,9 @@ class InputReceiver {
   struct Item {
     std::variant<twin::msg::Catalog, twin::msg::SensorBatch, twin::msg::ByWireCommand, twin::msg::Health> msg;
     Clock::time_point arrival;  // when it was taken off the reader
-    // The engine thread's filter_clock() when it was taken (the filter compute between its
-    // arrival and a state's publication is then known).
-    double filter_seconds = 0.0;
+    // The engine thread's clocks when it was taken (set_clocks: the filter's compute and
+    // the outputs', between its arrival and a state's publication, are then known).
+    double filter_seconds = 0.0, output_seconds = 0.0;
   };
   // Raw readers (dds::Node::reader(..., raw = true)); the thread starts at once.
   InputReceiver(eprosima::fastdds::dds::DataReader* catalog, eprosima::fastdds::dds::DataReader* sensors,
@@ -53,8 +53,12 @@ class InputReceiver {
   // Appends what has come to out, in order; waits up to `wait` when nothing has. Returns
   // how many were appended.
   std::size_t take(std::vector<Item>& out, std::chrono::microseconds wait);
-  // The engine thread's running total of filter compute (s), stamped on each arrival.
-  void set_filter_clock(double seconds) { filter_clock_.store(seconds, std::memory_order_relaxed); }
+  // The engine thread's running totals of filter and output compute (s), stamped on each
+  // arrival.
+  void set_clocks(double filter_seconds, double output_seconds) {
+    filter_clock_.store(filter_seconds, std::memory_order_relaxed);
+    output_clock_.store(output_seconds, std::memory_order_relaxed);
+  }
 
  private:
   void run();
@@ -63,7 +67,7 @@ class InputReceiver {
   eprosima::fastdds::dds::DataReader *catalog_, *sensors_, *bywire_, *health_;
   std::size_t capacity_;
   std::atomic<bool> stop_{false};
-  std::atomic<double> filter_clock_{0.0};
+  std::atomic<double> filter_clock_{0.0}, output_clock_{0.0};
   std::mutex mutex_;
   std::condition_variable has_items_, has_room_;
   std::deque<Item> queue_;

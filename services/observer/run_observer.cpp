@@ -108,8 +108,9 @@ int run_observer_service(const ObserverServiceOptions& o) {
   std::vector<double> latencies_ms;
   // The whole run's latencies, and the same less the filter's compute since the arrival
   // (what the service adds: queueing, publishing, the CSV), for --summary-json.
-  std::vector<double> run_latency_ms, run_overhead_ms;
+  std::vector<double> run_latency_ms, run_overhead_ms, run_service_ms;
   double filter_at_arrival = 0.0;  // s of filter compute, all vehicles, at the newest arrival
+  double output_seconds = 0.0, outputs_at_arrival = 0.0;  // the same of the named outputs (StateOutputs)
   InputReceiver* receiver_ptr = nullptr;  // (made once the handlers it feeds are)
   Clock::time_point percentiles_at = Clock::now();
   dds::HealthReporter health(node, o.vehicle, "", [&] {
@@ -204,16 +205,21 @@ int run_observer_service(const ObserverServiceOptions& o) {
     latencies_ms.push_back(latency);
     run_latency_ms.push_back(latency);
     run_overhead_ms.push_back(latency - 1e3 * (filter_total() - filter_at_arrival));
+    run_service_ms.push_back(latency - 1e3 * (filter_total() - filter_at_arrival + output_seconds - outputs_at_arrival));
     if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_states;
   };
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     observer::Filter& f = v.engine->filter();
-    if (receiver_ptr) receiver_ptr->set_filter_clock(filter_total());
+    if (receiver_ptr) receiver_ptr->set_clocks(filter_total(), output_seconds);
     const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
     const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
     // The outputs and their standard deviations, once for the CSV row and the state.
-    if (publish || v.csv) v.outputs->evaluate(f, v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
+    if (publish || v.csv) {
+      const auto t_outputs = Clock::now();
+      v.outputs->evaluate(f, v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
+      output_seconds += std::chrono::duration<double>(Clock::now() - t_outputs).count();
+    }
     if (v.csv) v.csv->row(u, f, &v.values);
     if (publish) {
       publish_state(v, u.t_ns);
@@ -385,6 +391,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     } else if (const auto* b = std::get_if<twin::msg::SensorBatch>(&item.msg)) {
       newest_arrival = item.arrival;
       filter_at_arrival = item.filter_seconds;
+      outputs_at_arrival = item.output_seconds;
       const std::string vehicle(b->vehicle_id());
       if (!o.vehicle.empty() && vehicle != o.vehicle) return;
       auto it = twins.find(vehicle);
@@ -494,6 +501,10 @@ int run_observer_service(const ObserverServiceOptions& o) {
     j["filter_s"] = filter_total();
     j["latency_ms"] = percentiles(run_latency_ms);
     j["latency_beyond_filter_ms"] = percentiles(run_overhead_ms);
+    // ... and less the named outputs' (their values and standard deviations) too: what
+    // the service adds (queueing, publishing, the CSV).
+    j["latency_beyond_compute_ms"] = percentiles(run_service_ms);
+    j["outputs_s"] = output_seconds;
     std::ofstream f(o.summary_json);
     f << j.dump(2) << "\n";
     if (!f) spdlog::error("{}: could not write the summary", o.summary_json);

@@ -17,7 +17,8 @@
 #            twin-observer's exit; real-time factor = S / wall. N runs (default 3).
 #   latency  the same at --speed 1 (the session's own pace): twin-observer's latency from
 #            a sample's arrival to the publication of the state it released, and the same
-#            less the filter's compute in between (--summary-json), p50 and p99. N runs.
+#            less the filter's compute in between, and less the filter's and the named
+#            outputs' (--summary-json), p50 and p99. N runs.
 # DDS domain 94 (TWIN_DOMAIN_ID overrides), apart from the tests' domains.
 set -euo pipefail
 
@@ -113,9 +114,10 @@ done
   python3 - "$out/latency_$k.twin.json" "$k" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1]))
-l, b = j["latency_ms"], j["latency_beyond_filter_ms"]
+l, b, c = j["latency_ms"], j["latency_beyond_filter_ms"], j["latency_beyond_compute_ms"]
 print(f"  latency run {sys.argv[2]}: {l['samples']} states; arrival -> state p50 {l['p50']:.3f} ms, p99 {l['p99']:.3f} ms; "
-      f"beyond the filter p50 {b['p50']:.3f} ms, p99 {b['p99']:.3f} ms, max {b['max']:.3f} ms; "
-      f"filter {1e3 * j['filter_s'] / max(1, j['updates']):.3f} ms per update; late {j['late']}")
+      f"beyond the filter p50 {b['p50']:.3f} ms, p99 {b['p99']:.3f} ms; beyond the filter and the outputs "
+      f"p50 {c['p50']:.3f} ms, p99 {c['p99']:.3f} ms, max {c['max']:.3f} ms; "
+      f"filter {1e3 * j['filter_s'] / max(1, j['updates']):.3f} ms, outputs {1e3 * j['outputs_s'] / max(1, j['updates']):.3f} ms per update; late {j['late']}")
 PY
 done
