@@ -38,6 +38,10 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--out", o.out, "also write the estimate as CSV, the columns of twinctl estimate (one vehicle)");
   app.add_flag("--exit-on-end", o.exit_on_end, "exit once the session has ended (twin-ingest reports FINISHED or FAILED)");
+  app.add_option("--terrain-timeout", o.terrain_timeout_s,
+                 "a model whose road is {type: terrain}: wall seconds to wait for the whole road mesh on twin/terrain/mesh "
+                 "(default 30)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--idle-timeout", o.idle_timeout_s, "wall seconds without data that end a session (0: never)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--duration", o.duration_s, "stop after this many wall seconds (0: until stopped)")->check(CLI::NonNegativeNumber);

@@ -21,6 +21,7 @@ struct ObserverServiceOptions {
   std::string out;                      // the estimate as CSV (twinctl estimate's columns), "" : none
   bool exit_on_end = false;             // exit once the session(s) ended (twin-ingest FINISHED)
   double idle_timeout_s = 0.0;          // wall seconds without data that end a session (0: never)
+  double terrain_timeout_s = 30.0;      // a model whose road is {type: terrain}: wall seconds to wait for it
   double duration_s = 0.0;              // stop after this much wall time (0: until stopped)
   std::string summary_json;             // at exit: counts, real-time factor, latency percentiles
   dds::NodeOptions node;

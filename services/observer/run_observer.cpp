@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -31,6 +32,8 @@
 #include "services/common/typed_io.hpp"
 #include "services/observer/estimate_csv.hpp"
 #include "services/observer/input_receiver.hpp"
+#include "services/observer/terrain_input.hpp"
+#include "twin/models/model_file.hpp"
 #include "services/observer/observer_service.hpp"
 #include "services/observer/twin_engine.hpp"
 #include "twin/observer/state_outputs.hpp"
@@ -68,9 +71,20 @@ int run_observer_service(const ObserverServiceOptions& o) {
   observer::ObserverConfig cfg;
   std::shared_ptr<const mbs::Model> model;
   EngineOptions eo;
+  std::optional<std::string> terrain_map;  // the model's road comes from twin/terrain/mesh
   try {
     cfg = observer::load_observer_config(o.observer);
-    model = load_filter_model(o.model, o.overrides, cfg);
+    terrain_map = models::terrain_map(o.model, filter_model_overrides(o.overrides, cfg));
+    // (A terrain road is compiled in once its mesh has come, over DDS below.)
+    // (Until then, for the checks below, a stand-in: a flat mesh 20 km across.)
+    std::shared_ptr<const road::Surface> stand_in;
+    if (terrain_map) {
+      road::TriangleMesh flat;
+      flat.vertices = {{-1e4, -1e4, 0}, {1e4, -1e4, 0}, {1e4, 1e4, 0}, {-1e4, 1e4, 0}};
+      flat.triangles = {{0, 1, 2}, {0, 2, 3}};
+      stand_in = std::make_shared<road::MeshSurface>(flat);
+    }
+    model = load_filter_model(o.model, o.overrides, cfg, stand_in);
     eo.reorder_window_s = o.reorder_window_s;
     eo.silence_s = o.silence_s;
     eo.inputs = parse_input_hold(o.inputs);
@@ -84,6 +98,19 @@ int run_observer_service(const ObserverServiceOptions& o) {
   }
 
   dds::Node node(o.node);
+  if (terrain_map) {
+    // The road mesh first: the model's wheels are compiled over it.
+    try {
+      std::string map;
+      auto mesh = std::make_shared<const road::MeshSurface>(
+          receive_terrain(node, *terrain_map, o.terrain_timeout_s, [] { return dds::Shutdown::requested(); }, &map));
+      model = load_filter_model(o.model, o.overrides, cfg, mesh);
+      spdlog::info("the model's road is the mesh '{}' of twin/terrain/mesh", map);
+    } catch (const std::exception& e) {
+      spdlog::error("{}", e.what());
+      return 2;
+    }
+  }
   using eprosima::fastdds::dds::DataReader;
   DataReader* r_catalog = node.reader(dds::kCatalog, nullptr, /*raw=*/true);
   DataReader* r_sensors = node.reader(dds::kSensors, nullptr, /*raw=*/true);

@@ -8,11 +8,15 @@
 
 namespace twin::services {
 
-std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
-                                                     const observer::ObserverConfig& cfg) {
+std::vector<std::string> filter_model_overrides(const std::vector<std::string>& overrides, const observer::ObserverConfig& cfg) {
   std::vector<std::string> all = observer::model_overrides(cfg);
   all.insert(all.end(), overrides.begin(), overrides.end());
-  return std::make_shared<const mbs::Model>(models::load_model(path, all));
+  return all;
+}
+
+std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
+                                                     const observer::ObserverConfig& cfg, std::shared_ptr<const road::Surface> terrain) {
+  return std::make_shared<const mbs::Model>(models::load_model(path, filter_model_overrides(overrides, cfg), std::move(terrain)));
 }
 
 TwinEngine::TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::ObserverConfig& cfg, const EngineOptions& o)

@@ -18,14 +18,20 @@
 #include "services/observer/live_inputs.hpp"
 #include "services/observer/reorder_buffer.hpp"
 #include "twin/observer/config.hpp"
+#include "twin/road/surface.hpp"
 #include "twin/observer/filter.hpp"
 
 namespace twin::services {
 
 // The filter's model: the model file with the observer file's changes (model_changes,
 // filter.independent), then the caller's --set overrides.
+// The changes to the model file the filter's model takes: the observer file's, then the
+// caller's (--set).
+std::vector<std::string> filter_model_overrides(const std::vector<std::string>& overrides, const observer::ObserverConfig& cfg);
+// terrain: the road of a model file whose road is {type: terrain} (models::load_model).
 std::shared_ptr<const mbs::Model> load_filter_model(const std::string& path, const std::vector<std::string>& overrides,
-                                                     const observer::ObserverConfig& cfg);
+                                                     const observer::ObserverConfig& cfg,
+                                                     std::shared_ptr<const road::Surface> terrain = nullptr);
 
 struct EngineOptions {
   double reorder_window_s = 0.05;  // a sample waits for samples this much newer

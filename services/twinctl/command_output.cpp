@@ -1,5 +1,7 @@
 #include "services/twinctl/command_output.hpp"
 
+#include "twin/mbs/model.hpp"
+
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -26,6 +28,9 @@ int exit_status_of_current_exception(const char* prefix) {
     std::fprintf(stderr, "%s%s\n", prefix, e.what());
     return 2;
   } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s%s\n", prefix, e.what());
+    return 2;
+  } catch (const twin::mbs::ModelError& e) {  // a model file that does not compile: bad input
     std::fprintf(stderr, "%s%s\n", prefix, e.what());
     return 2;
   } catch (const std::exception& e) {

@@ -1,4 +1,5 @@
-// twinctl: the twin's command-line tool (recordings, sessions, simulate, comfort, validate).
+// twinctl: the twin's command-line tool (recordings, sessions, simulate, comfort, validate,
+// a road mesh onto twin/terrain/mesh).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -7,6 +8,7 @@
 #include "services/twinctl/metrics_commands.hpp"
 #include "services/twinctl/plot_command.hpp"
 #include "services/twinctl/simulate_command.hpp"
+#include "services/twinctl/terrain_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"twinctl: tools of the vehicle digital twin"};
@@ -19,6 +21,7 @@ int main(int argc, char** argv) {
   twin::services::add_estimate_commands(app, exit_code);
   twin::services::add_plot_command(app, exit_code);
   twin::services::add_metrics_commands(app, exit_code);
+  twin::services::add_terrain_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

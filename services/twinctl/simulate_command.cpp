@@ -357,7 +357,7 @@ class McapSink : public Sink {
 // ---- the run --------------------------------------------------------------------------------
 
 std::atomic<int> g_signal{0};
-extern "C" void on_signal(int s) { g_signal.store(s); }
+extern "C" void simulate_on_signal(int s) { g_signal.store(s); }
 
 // Installs SIGINT/SIGTERM handlers for the run, so an interrupted simulation still closes
 // its output; restores the previous ones.
@@ -366,8 +366,8 @@ struct SignalGuard {
   Handler old_int, old_term;
   SignalGuard() {
     g_signal.store(0);
-    old_int = std::signal(SIGINT, on_signal);
-    old_term = std::signal(SIGTERM, on_signal);
+    old_int = std::signal(SIGINT, simulate_on_signal);
+    old_term = std::signal(SIGTERM, simulate_on_signal);
   }
   ~SignalGuard() {
     std::signal(SIGINT, old_int);

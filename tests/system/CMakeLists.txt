@@ -39,3 +39,5 @@ twin_system_test(observer_live_offline 8 ${sys}/observer_live_offline.sh ${out}/
 # The 1/10 car's twin on its real session DS1, offline against the PF odometry and live over DDS.
 twin_system_test(observer_f1tenth 9 ${sys}/observer_f1tenth.sh ${out}/observer_f1tenth)
 # (Offset 10: tests/integration's observer faults.)
+# A twin whose road comes from twin/terrain/mesh (twinctl terrain-publish) against offline.
+twin_system_test(observer_terrain 11 ${sys}/observer_terrain.sh ${out}/observer_terrain)

@@ -1,5 +1,6 @@
 // Triangle meshes: loaders (OBJ, ascii/binary PLY), vertical queries and closest points.
 #include "twin/road/mesh.hpp"
+#include "twin/road/mesh_tiles.hpp"
 
 #include <gtest/gtest.h>
 
@@ -221,6 +222,53 @@ TEST(RoadMesh, LoadPlyAsciiAndBinary) {
   } catch (const RoadError& e) {
     EXPECT_NE(std::string{e.what()}.find("plane_ascii.ply:6"), std::string::npos) << e.what();
   }
+}
+
+// twin/terrain/mesh's tiles: every triangle in the tile of its centroid, the vertices in
+// single precision relative to the tile's origin; joined again, the surface answers as the
+// mesh did (to float rounding of metre-scale offsets), and a tile too big is refused.
+TEST(RoadMesh, TilesSplitAndJoinBackToTheSameSurface) {
+  TriangleMesh m;
+  const int n = 30;  // a 30 x 30 grid of 1.7 m squares on a wavy surface, 1 km off the origin
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const double x = 1000.0 + 1.7 * i, y = -500.0 + 1.7 * j;
+      m.vertices.emplace_back(x, y, 0.3 * std::sin(0.2 * x) + 0.1 * std::cos(0.3 * y));
+    }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const std::uint32_t a = static_cast<std::uint32_t>(j * (n + 1) + i);
+      m.triangles.push_back({a, a + 1, a + static_cast<std::uint32_t>(n) + 2});
+      m.triangles.push_back({a, a + static_cast<std::uint32_t>(n) + 2, a + static_cast<std::uint32_t>(n) + 1});
+    }
+  const std::vector<MeshTile> tiles = split_into_tiles(m, 10.0, 4096, 8192);
+  ASSERT_GE(tiles.size(), 25u);
+  std::size_t triangles = 0;
+  for (const MeshTile& t : tiles) {
+    triangles += t.triangles.size() / 3;
+    EXPECT_DOUBLE_EQ(t.origin.x(), 10.0 * t.tile_x);
+    for (std::size_t k = 0; k < t.vertices.size(); k += 3) EXPECT_GE(t.vertices[k + 2], 0.0f);  // z above the tile's lowest
+  }
+  EXPECT_EQ(triangles, m.triangles.size());
+  const MeshSurface a(m), b(join_tiles(tiles));
+  // (Inside the squares, off their diagonals: on an edge the top-most of two triangles may
+  // change with the rounding.)
+  for (int k = 0; k < 200; ++k) {
+    const double x = 1000.0 + 1.7 * (k % 29 + 0.3), y = -500.0 + 1.7 * (k / 29 * 4 + 0.55);
+    const auto pa = a.query(x, y), pb = b.query(x, y);
+    ASSERT_TRUE(pa && pb) << x << ", " << y;
+    EXPECT_NEAR(pa->z, pb->z, 1e-5);
+    EXPECT_NEAR(pa->normal.dot(pb->normal), 1.0, 1e-9);
+  }
+  try {
+    split_into_tiles(m, 60.0, 4096, 500);
+    ADD_FAILURE() << "a tile of more triangles than a sample carries was made";
+  } catch (const RoadError& e) {
+    EXPECT_NE(std::string(e.what()).find("take smaller tiles"), std::string::npos) << e.what();
+  }
+  MeshTile bad = tiles.front();
+  bad.triangles.back() = 100000;
+  EXPECT_THROW(join_tiles({bad}), RoadError);
 }
 
 TEST(RoadMesh, RejectsBadArrays) {

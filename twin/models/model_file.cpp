@@ -328,7 +328,8 @@ int add_bar_of_length(B& b, const std::string& name, PointId i, PointId j, doubl
 
 class Compiler {
  public:
-  explicit Compiler(std::string file) : file_(std::move(file)) {}
+  explicit Compiler(std::string file, std::shared_ptr<const twin::road::Surface> terrain = nullptr)
+      : file_(std::move(file)), terrain_(std::move(terrain)) {}
 
   Model compile(const YAML::Node& root);
 
@@ -746,6 +747,7 @@ class Compiler {
   int dim_ = 2;
   std::unique_ptr<ModelBuilder> b_;
   std::shared_ptr<const twin::road::Surface> road_;  // default: flat at z = 0
+  std::shared_ptr<const twin::road::Surface> terrain_;  // road: {type: terrain}: the caller's
   std::map<std::string, twin::models::TireLaw> tires_;
   std::map<std::string, Declared> names_;
   std::map<Kind, std::vector<std::string>> lists_;
@@ -1450,7 +1452,7 @@ void Compiler::road(const YAML::Node& s) {
     road_ = std::make_shared<rd::FlatSurface>();
     return;
   }
-  static const Keys types = {"flat", "profile", "scooter_track", "crg", "mesh", "iso8608"};
+  static const Keys types = {"flat", "profile", "scooter_track", "crg", "mesh", "iso8608", "terrain"};
   const std::string what = "'road'";
   Context ctx(*this, line(s));
   const std::string type = type_of(s, what, types);
@@ -1461,6 +1463,14 @@ void Compiler::road(const YAML::Node& s) {
       rethrow(line(s), std::string("road: ") + e.what());
     }
   };
+  if (type == "terrain") {
+    fields(s, what, {"type", "map_id"});
+    if (!terrain_)
+      fail(s, "road: type terrain is the road mesh of twin/terrain/mesh, which twin-observer waits for; without it give "
+              "the mesh itself: --set 'road={type: mesh, file: FILE.obj}'");
+    road_ = terrain_;
+    return;
+  }
   if (type == "flat") {
     const Fields f = fields(s, what, {"type", "z0", "slope", "bank", "mu"});
     rd::FlatParams p;
@@ -1835,8 +1845,8 @@ void apply_override(YAML::Node root, const std::string& item, const std::string&
 
 }  // namespace
 
-Model parse_model(const std::string& yaml_text, const std::string& source_name,
-                  const std::vector<std::string>& overrides) {
+namespace {
+YAML::Node load_tree(const std::string& yaml_text, const std::string& source_name, const std::vector<std::string>& overrides) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -1846,16 +1856,33 @@ Model parse_model(const std::string& yaml_text, const std::string& source_name,
   }
   if (!overrides.empty() && !root.IsMap()) throw ModelError(source_name + ": overrides need a model file that is a mapping");
   for (const std::string& o : overrides) apply_override(root, o, source_name);
-  return Compiler(source_name).compile(root);
+  return root;
 }
 
-Model load_model(const std::string& path, const std::vector<std::string>& overrides) {
+std::string read_model_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open the model file");
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw ModelError(path + ": cannot read the model file");
-  return parse_model(ss.str(), path, overrides);
+  return ss.str();
+}
+}  // namespace
+
+Model parse_model(const std::string& yaml_text, const std::string& source_name, const std::vector<std::string>& overrides,
+                  std::shared_ptr<const twin::road::Surface> terrain) {
+  return Compiler(source_name, std::move(terrain)).compile(load_tree(yaml_text, source_name, overrides));
+}
+
+Model load_model(const std::string& path, const std::vector<std::string>& overrides, std::shared_ptr<const twin::road::Surface> terrain) {
+  return parse_model(read_model_file(path), path, overrides, std::move(terrain));
+}
+
+std::optional<std::string> terrain_map(const std::string& path, const std::vector<std::string>& overrides) {
+  const YAML::Node root = load_tree(read_model_file(path), path, overrides);
+  const YAML::Node road = root.IsMap() ? root["road"] : YAML::Node();
+  if (!road.IsMap() || !road["type"] || !road["type"].IsScalar() || road["type"].as<std::string>() != "terrain") return std::nullopt;
+  return road["map_id"] && road["map_id"].IsScalar() ? road["map_id"].as<std::string>() : std::string();
 }
 
 }  // namespace twin::models
