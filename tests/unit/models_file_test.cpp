@@ -15,6 +15,7 @@
 
 #include "twin/mbs/model.hpp"
 #include "twin/models/model_file.hpp"
+#include "twin/road/flat.hpp"
 
 namespace twin::models {
 namespace {
@@ -573,6 +574,27 @@ TEST(ModelFileErrors, GeometryAndBuilderErrorsGetTheLine) {
   expect_error(spatial + "bodies:\n  b: {type: spatial_body, points: [A, B], vectors: [u, w], mass: 1, cog: [0, 0, 0], inertia: [1, 1, 1]}\n"
                          "coordinates:\n  t: {type: angle, from: [A, B], to: x}\n",
                13, {"coordinate 't'", "missing key 'axis'"});
+}
+
+// road: {type: terrain}: the road is the caller's (twin-observer's, from twin/terrain/mesh);
+// without one the file is refused, saying what to give instead.
+TEST(ModelFile, ATerrainRoadIsTheCallersSurface) {
+  const std::string car = std::string(TWIN_SOURCE_DIR) + "/twin/models/bywire_car.yaml";
+  EXPECT_FALSE(terrain_map(car).has_value());
+  EXPECT_FALSE(terrain_map(example("five_bar.yaml")).has_value());  // (no road key at all)
+  EXPECT_EQ(terrain_map(car, {"road={type: terrain, map_id: track}"}).value(), "track");
+  EXPECT_EQ(terrain_map(car, {"road={type: terrain}"}).value(), "");
+  try {
+    load_model(car, {"road={type: terrain}"});
+    ADD_FAILURE() << "a terrain road without a surface was compiled";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("road={type: mesh, file: FILE.obj}"), std::string::npos) << e.what();
+  }
+  twin::road::FlatParams p;
+  p.slope = 0.1;
+  const auto slope = std::make_shared<twin::road::FlatSurface>(p);
+  const Model m = load_model(car, {"road={type: terrain}"}, slope);
+  EXPECT_EQ(m.nq, 70);
 }
 
 TEST(ModelFileErrors, LoadModelNamesTheFile) {

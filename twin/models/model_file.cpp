@@ -1880,7 +1880,9 @@ Model load_model(const std::string& path, const std::vector<std::string>& overri
 
 std::optional<std::string> terrain_map(const std::string& path, const std::vector<std::string>& overrides) {
   const YAML::Node root = load_tree(read_model_file(path), path, overrides);
-  const YAML::Node road = root.IsMap() ? root["road"] : YAML::Node();
+  // (A key a const node lacks gives an invalid node, which throws on use: test first.)
+  if (!root.IsMap() || !root["road"]) return std::nullopt;
+  const YAML::Node road = root["road"];
   if (!road.IsMap() || !road["type"] || !road["type"].IsScalar() || road["type"].as<std::string>() != "terrain") return std::nullopt;
   return road["map_id"] && road["map_id"].IsScalar() ? road["map_id"].as<std::string>() : std::string();
 }
