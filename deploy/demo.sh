@@ -43,7 +43,8 @@ twin_pid=$!
   > "$out/monitor.log" 2>&1 &
 pids+=($!)
 monitor_pid=$!
-"$bin/twin-record" --out "$out/session.mcap" --exit-on-end --summary-json "$out/record1.json" &
+"$bin/twin-record" --out "$out/session.mcap" --exit-on-end --wait-for twin-ingest,twin-observer,twin-monitor \
+  --summary-json "$out/record1.json" &
 pids+=($!)
 record_pid=$!
 sleep 2  # (the recorder discovers the twin's and the monitor's writers before data flows)

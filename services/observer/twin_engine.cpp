@@ -37,6 +37,8 @@ TwinEngine::TwinEngine(std::shared_ptr<const mbs::Model> model, const observer::
   if (!(o.silence_s > 0.0) || !std::isfinite(o.silence_s))
     throw std::invalid_argument("sensor silence must be > 0 s, got " + std::to_string(o.silence_s));
   silence_ns_ = static_cast<std::int64_t>(std::llround(o.silence_s * 1e9));
+  clock_ = o.clock ? o.clock : [] { return std::chrono::steady_clock::now(); };
+  input_arrival_.assign(static_cast<std::size_t>(inputs_.size()), std::chrono::steady_clock::time_point{});
   sensor_last_ns_.assign(cfg_.sensors.size(), INT64_MIN);
 }
 
@@ -109,7 +111,10 @@ bool TwinEngine::add(std::uint32_t channel, std::int64_t t_ns, double value) {
   return true;
 }
 
-void TwinEngine::add_input(int input, std::int64_t t_ns, double value_si) { inputs_.add(input, t_ns, value_si); }
+void TwinEngine::add_input(int input, std::int64_t t_ns, double value_si) {
+  inputs_.add(input, t_ns, value_si);
+  input_arrival_[static_cast<std::size_t>(input)] = clock_();
+}
 
 void TwinEngine::settle(mbs::Data& d, double t0) const {
   // The inputs of t0 held (the values, without their rates), the model stepped with the
@@ -137,14 +142,20 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
   // The readings wait for the model's inputs of their time: a vehicle's commands come on
   // their own topic, and a sensor stream that runs ahead of them (a replay at full speed
   // does, by far more than the window) would step the model on commands it has not got
-  // yet. An input whose samples stopped silence_s before the sensors' newest is taken as
-  // stopped (held from then on) and waited for no longer.
+  // yet. An input whose samples stopped silence_s before the sensors' newest, and none of
+  // which came for silence_s of wall time, is taken as stopped (held from then on) and
+  // waited for no longer.
   std::int64_t limit = INT64_MAX;
-  if (!flush)
+  if (!flush) {
+    const auto now = clock_();
     for (int i = 0; i < inputs_.size(); ++i) {
       const std::int64_t t = inputs_.newest_ns(i);
-      if (t != INT64_MIN && buffer_.newest() - t <= silence_ns_) limit = std::min(limit, t);
+      if (t == INT64_MIN) continue;
+      const bool stopped = buffer_.newest() - t > silence_ns_ &&
+                           now - input_arrival_[static_cast<std::size_t>(i)] > std::chrono::nanoseconds(silence_ns_);
+      if (!stopped) limit = std::min(limit, t);
     }
+  }
   buffer_.release(flush, ready_, limit);
   if (ready_.empty()) return 0;
   if (!started_) {

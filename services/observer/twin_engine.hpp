@@ -7,6 +7,7 @@
 //
 // The session's clock: a session that counts from 0 keeps its times; one in ns since the
 // epoch counts from its first sensor sample, as twinctl estimate does, so the two agree.
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -38,8 +39,13 @@ struct EngineOptions {
   // A sensor with no sample applied for this long (source time) while others go on is
   // silent: the filter predicts on without it (its uncertainty grows), and health says so.
   // Readings wait for the model's inputs of their time, unless an input's samples stopped
-  // this long before the newest reading (then it is held and no longer waited for).
+  // this long before the newest reading, and none of them has arrived for this long of
+  // wall time either (then it is held and no longer waited for). Both: in a replay at full
+  // speed source time runs hundreds of times faster than the wall, and a command stream a
+  // few milliseconds behind the sensors is seconds of source time behind.
   double silence_s = 0.5;
+  // The wall clock of the arrivals (tests give their own).
+  std::function<std::chrono::steady_clock::time_point()> clock = [] { return std::chrono::steady_clock::now(); };
   InputHold inputs = InputHold::linear;
   std::string filter;  // "": the observer file's kind
   bool force_estimation = false;  // or the observer file's
@@ -130,6 +136,8 @@ class TwinEngine {
   std::unique_ptr<mbs::Data> initial_;
   std::vector<std::int64_t> sensor_last_ns_;  // per sensor: its last applied sample
   std::int64_t last_applied_ns_ = INT64_MIN, silence_ns_ = 0;
+  std::function<std::chrono::steady_clock::time_point()> clock_;
+  std::vector<std::chrono::steady_clock::time_point> input_arrival_;  // per model input, its last sample's
 };
 
 }  // namespace twin::services

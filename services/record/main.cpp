@@ -32,7 +32,11 @@ int main(int argc, char** argv) {
   app.add_option("--chunk-size", options.chunk_size, "uncompressed bytes per chunk")->capture_default_str();
   app.add_option("--duration", options.duration_s, "stop after this many seconds (0: until stopped)");
   app.add_flag("--exit-on-end", options.exit_on_end,
-               "stop when every twin-ingest seen on twin/health has finished its session");
+               "stop when every twin-ingest (and every service of --wait-for) seen on twin/health has finished its session");
+  app.add_option("--wait-for", options.wait_for,
+                 "the services whose end --exit-on-end waits for, as twin/health names them (default twin-ingest; the README's "
+                 "main job adds twin-observer,twin-monitor, whose last states come after the producer's end)")
+      ->delimiter(',');
   app.add_option("--summary-json", options.summary_json, "also write the summary as JSON to this file");
   twin::dds::add_node_options(app, options.node);
   twin::dds::add_log_option(app, log_level);

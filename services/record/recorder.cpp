@@ -128,11 +128,16 @@ void Recorder::on_health(const dds::RawSample& sample) {
   twin::msg::Health h;
   const bool ok = dds::deserialize_from_raw(type, sample, &h);
   const std::string service = h.service().to_string();
-  if (!ok || service.rfind("twin-ingest", 0) != 0) return;
+  if (!ok) return;
+  bool waited = false;
+  for (const auto& w : options_.wait_for) waited = waited || service.rfind(w, 0) == 0;
+  if (!waited) return;
   const std::string producer = service + "@" + h.host().to_string() + ":" + std::to_string(h.pid());
   const bool finished = h.status() == twin::msg::HEALTH_FINISHED || h.status() == twin::msg::HEALTH_FAILED;
   producers_[producer] = finished;
-  if (finished) {
+  // (What a producer published is its whole stream; a twin's or a monitor's states are
+  // kept last-16 by their profile, so their counts are no promise.)
+  if (finished && service.rfind("twin-ingest", 0) == 0) {
     auto& published = producer_published_[producer];
     for (const auto& c : h.counters()) published[c.topic().to_string()] = c.samples();
   }

@@ -26,7 +26,11 @@ struct RecordOptions {
   std::string compression = "lz4";      // lz4, zstd, none (see docs/performance.md)
   std::uint64_t chunk_size = 4u << 20;
   double duration_s = 0.0;              // 0: until stopped
-  bool exit_on_end = false;             // stop when every twin-ingest seen has finished
+  bool exit_on_end = false;             // stop when every service of wait_for seen has finished
+  // The services (names or their prefixes, as on twin/health) whose end --exit-on-end waits
+  // for: the producers by default; add twin-observer, twin-monitor to keep their last
+  // samples, which they publish after the producer's end.
+  std::vector<std::string> wait_for = {"twin-ingest"};
   std::string summary_json;
   dds::NodeOptions node;
 };

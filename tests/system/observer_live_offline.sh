@@ -26,14 +26,14 @@ live_offline() {
   # shellcheck disable=SC2086
   start_bg twin "$TWIN_BIN/twin-observer" --model "$model" $set --observer "$obs" \
     --exit-on-end --idle-timeout 60 --out "$out/$name.live.csv"
-  start_bg rec "$TWIN_BIN/twin-record" --out "$out/$name.mcap"
+  # The recorder stops by itself once the producer and the twin have both finished (the
+  # twin's last states come after the producer's end).
+  start_bg rec "$TWIN_BIN/twin-record" --out "$out/$name.mcap" --exit-on-end --wait-for twin-ingest,twin-observer
   sleep 2  # (discovery of the twin's writers by the recorder, as in monitor_live_offline.sh)
   timeout 120 "$TWIN_BIN/twin-ingest" "$out/$name/session.yaml" --speed max --wait-subscribers 2 --wait-timeout 30 \
     --summary-json "$out/$name.ingest.json" > "$out/$name.ingest.log" 2>&1 || { cat "$out/$name.ingest.log"; fail "twin-ingest exited $?"; }
   wait_bounded "$twin" 120 twin-observer || fail "twin-observer exited $?"
-  sleep 1
-  kill -TERM "$rec"
-  wait_bounded "$rec" 30 twin-record || fail "twin-record exited $?"
+  wait_bounded "$rec" 30 "twin-record --exit-on-end --wait-for twin-ingest,twin-observer" || fail "twin-record exited $?"
   echo "$name: replay + twin: $(( $(date +%s) - t_start )) s"
   # shellcheck disable=SC2086
   run_expect 0 "$out/$name.estimate.log" "$TWIN_BIN/twinctl" estimate --model "$model" $set \

@@ -145,6 +145,8 @@ TEST(TwinEngine, ReadingsWaitForTheCommandsOfTheirTimeUntilTheCommandsStop) {
     for (std::size_t k = 0; k < cfg.sensors.size(); ++k) e.add(static_cast<std::uint32_t>(k), t, k == 2 ? 9.81 : 0.0);
   };
   EngineOptions o;  // window 0.05 s, silence 0.5 s
+  auto wall = std::chrono::steady_clock::time_point{} + std::chrono::hours(1);
+  o.clock = [&wall] { return wall; };
   TwinEngine e(model, cfg, o);
   e.set_channels(channels, "car");
   std::vector<std::int64_t> updates;
@@ -157,8 +159,13 @@ TEST(TwinEngine, ReadingsWaitForTheCommandsOfTheirTimeUntilTheCommandsStop) {
   e.advance(false, keep);
   ASSERT_FALSE(updates.empty());
   EXPECT_EQ(updates.back(), kEpoch + 200'000'000);  // up to the newest command, not to 300 - 50 ms
-  // The commands stop at 0.2 s; at 0.75 s of readings they have been silent 0.55 s.
+  // The commands stop at 0.2 s; at 0.75 s of readings they have been silent 0.55 s of
+  // source time, but only a moment of wall time (a replay at full speed whose commands lag):
+  // still waited for. Once none has come for 0.6 s of wall time, held.
   for (std::int64_t ms = 301; ms <= 750; ++ms) readings(e, kEpoch + ms * 1'000'000);
+  e.advance(false, keep);
+  EXPECT_EQ(updates.back(), kEpoch + 200'000'000);
+  wall += std::chrono::milliseconds(600);
   e.advance(false, keep);
   EXPECT_EQ(updates.back(), kEpoch + 700'000'000);  // the window's worth behind the newest reading
 }
