@@ -181,6 +181,9 @@ int run_monitor(const MonitorOptions& o) {
   nlohmann::json summaries = nlohmann::json::array();
   bool failed = false;
 
+  // The wall time of each vehicle's newest twin/state sample (the session end waits for
+  // the twin: below).
+  std::map<std::string, std::chrono::steady_clock::time_point> last_state_at;
   const auto take_data = [&]() -> std::size_t {
     std::size_t n = 0;
     n += drain<twin::msg::CatalogPubSubType>(r_catalog, raw, catalog_msg, [&](const twin::msg::Catalog& c) {
@@ -219,6 +222,7 @@ int run_monitor(const MonitorOptions& o) {
       engine.on_batch(v);
     });
     n += drain<twin::msg::EstimatedStatePubSubType>(r_state, raw, state_msg, [&](const twin::msg::EstimatedState& s) {
+      last_state_at[std::string(s.vehicle_id())] = std::chrono::steady_clock::now();
       monitor::StateView v;
       v.vehicle_id = s.vehicle_id();
       v.session_id = s.header().session_id();
@@ -244,6 +248,12 @@ int run_monitor(const MonitorOptions& o) {
   };
   // Producers that ended a session: vehicle ids ("" : a replay, every vehicle).
   std::vector<std::string> ended;
+  // A session whose producer ended still gets the twin's states of its end: a twin works
+  // through what it was sent after the producer is done (at full speed, seconds of it).
+  // It ends once no state of the vehicle has come for kStateQuiet, or kStateWait after the
+  // producer's end at the latest (no state at all: at once).
+  std::vector<std::pair<std::string, std::chrono::steady_clock::time_point>> ending;
+  constexpr auto kStateQuiet = std::chrono::seconds(1), kStateWait = std::chrono::seconds(30);
   const auto take_health = [&] {
     drain<twin::msg::HealthPubSubType>(r_health, raw, health_msg, [&](const twin::msg::Health& h) {
       if (std::string(h.service()).rfind("twin-ingest", 0) != 0) return;
@@ -283,8 +293,21 @@ int run_monitor(const MonitorOptions& o) {
       const std::size_t n = take_data();
       if (!ended.empty()) {
         take_data();  // whatever arrived before the end was reported
-        for (const auto& v : ended) engine.finish(v, "twin-ingest finished");
+        for (const auto& v : ended) ending.emplace_back(v, std::chrono::steady_clock::now());
         ended.clear();
+      }
+      for (auto it = ending.begin(); it != ending.end();) {
+        const auto now = std::chrono::steady_clock::now();
+        auto last = std::chrono::steady_clock::time_point::min();
+        for (const auto& [vehicle, at] : last_state_at)
+          if (it->first.empty() || vehicle == it->first) last = std::max(last, at);
+        const bool quiet = last == std::chrono::steady_clock::time_point::min() || now - last >= kStateQuiet;
+        if (!quiet && now - it->second < kStateWait) {
+          ++it;
+          continue;
+        }
+        engine.finish(it->first, quiet ? "twin-ingest finished" : "twin-ingest finished (the twin's states still coming after 30 s)");
+        it = ending.erase(it);
       }
       engine.finish_idle(std::chrono::steady_clock::now());
       publish();
