@@ -32,7 +32,8 @@ int main(int argc, char** argv) {
   app.add_option("--reorder-window", o.reorder_window_s, "s of source time a sample waits for older ones (default 0.05)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--silence", o.silence_s, "s of source time without a sensor's samples, while others go on, after which health "
-                 "reports it silent (default 0.5)")->check(CLI::PositiveNumber);
+                 "reports it silent; and without a command (of source and of wall time), after which readings no longer wait "
+                 "for it and it is held (default 0.5)")->check(CLI::PositiveNumber);
   app.add_option("--inputs", o.inputs, "by-wire inputs between samples: held or linear (default)")->check(CLI::IsMember({"held", "linear"}));
   app.add_option("--state-rate", o.state_rate_hz, "twin/state per second of source time (default 0: every update)")
       ->check(CLI::NonNegativeNumber);
