@@ -31,6 +31,7 @@ inline constexpr std::string_view kSensors = "twin/sensors";
 inline constexpr std::string_view kByWire = "twin/bywire";
 inline constexpr std::string_view kHealth = "twin/health";
 inline constexpr std::string_view kState = "twin/state";
+inline constexpr std::string_view kTerrainMesh = "twin/terrain/mesh";
 
 // nullptr when the name is not a topic of the twin.
 const TopicInfo* find_topic(std::string_view name);

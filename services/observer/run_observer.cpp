@@ -32,10 +32,10 @@
 #include "services/common/typed_io.hpp"
 #include "services/observer/estimate_csv.hpp"
 #include "services/observer/input_receiver.hpp"
-#include "services/observer/terrain_input.hpp"
-#include "twin/models/model_file.hpp"
 #include "services/observer/observer_service.hpp"
+#include "services/observer/terrain_input.hpp"
 #include "services/observer/twin_engine.hpp"
+#include "twin/models/model_file.hpp"
 #include "twin/observer/state_outputs.hpp"
 
 namespace twin::services {
@@ -231,8 +231,9 @@ int run_observer_service(const ObserverServiceOptions& o) {
     state_msg.latency_ms(latency);
     latencies_ms.push_back(latency);
     run_latency_ms.push_back(latency);
-    run_overhead_ms.push_back(latency - 1e3 * (filter_total() - filter_at_arrival));
-    run_service_ms.push_back(latency - 1e3 * (filter_total() - filter_at_arrival + output_seconds - outputs_at_arrival));
+    const double filter_since = filter_total() - filter_at_arrival;
+    run_overhead_ms.push_back(latency - 1e3 * filter_since);
+    run_service_ms.push_back(latency - 1e3 * (filter_since + output_seconds - outputs_at_arrival));
     if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_states;
   };
 

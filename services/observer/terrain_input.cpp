@@ -8,6 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "services/common/topics.hpp"
 #include "services/common/typed_io.hpp"
 #include "terrainPubSubTypes.h"
 
@@ -42,7 +43,7 @@ road::MeshTile from_message(const twin::msg::TerrainMeshTile& m) {
 
 road::TriangleMesh receive_terrain(dds::Node& node, const std::string& map_id, double timeout_s,
                                    const std::function<bool()>& stop, std::string* map_received) {
-  auto* reader = node.reader("twin/terrain/mesh", nullptr, /*raw=*/true);
+  auto* reader = node.reader(dds::kTerrainMesh, nullptr, /*raw=*/true);
   dds::RawSample raw;
   twin::msg::TerrainMeshTile msg;
   std::string map = map_id;

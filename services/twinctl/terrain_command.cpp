@@ -11,6 +11,7 @@
 
 #include "services/common/node.hpp"
 #include "services/common/shutdown.hpp"
+#include "services/common/topics.hpp"
 #include "services/common/typed_io.hpp"
 #include "services/observer/terrain_input.hpp"
 #include "services/twinctl/command_output.hpp"
@@ -46,7 +47,7 @@ int run_terrain_publish(const TerrainOptions& o) {
   const std::string map_id = o.map_id.empty() ? std::filesystem::path(o.mesh).stem().string() : o.map_id;
   dds::Shutdown::install();
   dds::Node node(o.node);
-  dds::TypedWriter<twin::msg::TerrainMeshTilePubSubType> writer(node, "twin/terrain/mesh");
+  dds::TypedWriter<twin::msg::TerrainMeshTilePubSubType> writer(node, dds::kTerrainMesh);
   const auto stop = [] { return dds::Shutdown::requested(); };
   for (const auto& t : tiles) {
     twin::msg::TerrainMeshTile m = to_message(t, map_id, o.tile_size, tiles.size());
