@@ -17,6 +17,7 @@ bool serialize_to_raw(eprosima::fastdds::dds::TopicDataType& type, void* sample,
   const bool ok = type.serialize(sample, &payload);
   out.bytes.resize(ok ? payload.length : 0);
   payload.data = nullptr;  // not ours to free
+  out.key_known = ok && type.m_isGetKeyDefined && type.getKey(sample, &out.key, false);
   return ok;
 }
 
@@ -51,9 +52,10 @@ bool RawType::serialize(void* data, SerializedPayload_t* payload) {
 }
 
 bool RawType::deserialize(SerializedPayload_t* payload, void* data) {
-  auto& bytes = static_cast<RawSample*>(data)->bytes;
-  bytes.resize(payload->length);  // keeps capacity: no allocation once warmed up
-  std::memcpy(bytes.data(), payload->data, payload->length);
+  auto* raw = static_cast<RawSample*>(data);
+  raw->bytes.resize(payload->length);  // keeps capacity: no allocation once warmed up
+  std::memcpy(raw->bytes.data(), payload->data, payload->length);
+  raw->key_known = false;
   return true;
 }
 
@@ -68,9 +70,14 @@ void RawType::deleteData(void* data) { delete static_cast<RawSample*>(data); }
 
 bool RawType::getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle, bool force_md5) {
   if (!m_isGetKeyDefined) return false;
+  auto* raw = static_cast<RawSample*>(data);
+  if (raw->key_known && !force_md5) {
+    *handle = raw->key;
+    return true;
+  }
   // The key is whatever the generated type says it is: decode into the scratch sample.
   std::lock_guard lock(scratch_mutex_);
-  return deserialize_from_raw(*inner_, *static_cast<RawSample*>(data), scratch_) &&
+  return deserialize_from_raw(*inner_, *raw, scratch_) &&
          inner_->getKey(scratch_, handle, force_md5);
 }
 

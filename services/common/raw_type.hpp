@@ -9,16 +9,23 @@
 #include <vector>
 
 #include <fastdds/dds/topic/TopicDataType.hpp>
+#include <fastdds/rtps/common/InstanceHandle.h>
 
 namespace twin::dds {
 
 struct RawSample {
   std::vector<std::byte> bytes;  // encapsulation header + CDR body
+  // The instance key, when the sample was serialized here (serialize_to_raw): RawType
+  // gives it to the writer as it is, instead of decoding the whole sample for it (a
+  // twin/state of the car is 6 kB to decode for a 32-character key).
+  eprosima::fastrtps::rtps::InstanceHandle_t key;
+  bool key_known = false;
 };
 
 // Serializes `sample` of the generated type `type` into out.bytes with every padding
 // byte zero, so equal samples give equal bytes (Fast CDR alone leaves padding as it
-// finds it in the buffer). No allocation once out.bytes has grown to the sample size.
+// finds it in the buffer), and its key with them. No allocation once out.bytes has grown
+// to the sample size.
 bool serialize_to_raw(eprosima::fastdds::dds::TopicDataType& type, void* sample, RawSample& out);
 
 // Decodes serialized bytes into a sample of the generated type `type`.

@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <ctime>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -27,6 +28,7 @@
 #include "innovationPubSubTypes.h"
 #include "sensorsPubSubTypes.h"
 #include "statePubSubTypes.h"
+#include "services/common/async_writer.hpp"
 #include "services/common/health.hpp"
 #include "services/common/shutdown.hpp"
 #include "services/common/typed_io.hpp"
@@ -49,6 +51,12 @@ constexpr std::size_t kPendingBatches = 100000;
 // Inputs taken off the readers and not yet worked through (InputReceiver's bound): about
 // 10 s of the car's stream at full rate.
 constexpr std::size_t kQueuedInputs = 8192;
+// twin/state and twin/innovation messages handed to their writers' threads and not yet
+// written (AsyncWriter's slots): a 20 ms burst of the car's 1 kHz updates, three times.
+constexpr std::size_t kWriterSlots = 64;
+// More inputs than this in one take: the engine is behind the stream (at the session's
+// pace, a take finds the few batches of the last 20 ms: 1 to 10 on the car).
+constexpr std::size_t kBacklogItems = 64;
 
 struct VehicleTwin {
   std::string vehicle, session;
@@ -116,9 +124,6 @@ int run_observer_service(const ObserverServiceOptions& o) {
   DataReader* r_sensors = node.reader(dds::kSensors, nullptr, /*raw=*/true);
   DataReader* r_bywire = node.reader(dds::kByWire, nullptr, /*raw=*/true);
   DataReader* r_health = node.reader(dds::kHealth, nullptr, /*raw=*/true);
-  dds::TypedWriter<twin::msg::EstimatedStatePubSubType> w_state(node, dds::kState);
-  dds::TypedWriter<twin::msg::InnovationPubSubType> w_innovation(node, kInnovation);
-
   std::map<std::string, VehicleTwin> twins;
   std::map<std::string, std::vector<twin::msg::SensorBatch>> pending;  // before their catalog
   std::mutex snapshot_mutex;  // the health report reads these from its thread
@@ -129,12 +134,13 @@ int run_observer_service(const ObserverServiceOptions& o) {
     double real_time_factor = 0.0 / 0.0, latency_p50_ms = 0.0 / 0.0, latency_p99_ms = 0.0 / 0.0;
     std::string problem;
   } snap;
-  // Published and dropped counts, and the latencies since the last percentiles: the main
-  // thread's own (refresh_snapshot copies them into snap under the lock).
-  long published_states = 0, published_innovations = 0, dropped_pending = 0;
+  long dropped_pending = 0;
+  // The latencies since the last percentiles (refresh_snapshot takes them into snap), and
+  // the whole run's, the same less the filter's compute since the arrival, and less the
+  // named outputs' too (what the service adds: queueing, publishing, the CSV), for
+  // --summary-json. The state writer's thread appends them.
+  std::mutex latency_mutex;
   std::vector<double> latencies_ms;
-  // The whole run's latencies, and the same less the filter's compute since the arrival
-  // (what the service adds: queueing, publishing, the CSV), for --summary-json.
   std::vector<double> run_latency_ms, run_overhead_ms, run_service_ms;
   double filter_at_arrival = 0.0;  // s of filter compute, all vehicles, at the newest arrival
   double output_seconds = 0.0, outputs_at_arrival = 0.0;  // the same of the named outputs (StateOutputs)
@@ -171,19 +177,38 @@ int run_observer_service(const ObserverServiceOptions& o) {
                o.observer, node.domain(), o.node.participant_profile, o.reorder_window_s);
 
   const auto stop = [] { return dds::Shutdown::requested(); };
+  // twin/state and twin/innovation are serialized and written on threads of their own
+  // (async_writer.hpp): the engine thread hands a filled message over and goes on with
+  // the next update. Except the states while the engine keeps up with its inputs (no
+  // backlog of them): it writes those itself (a writer thread can wait milliseconds for a
+  // core that the recorder holds: p99 of a state's latency 2.5 against 2.1 ms at 1 kHz).
+  // A state's latency is taken just before it is serialized: from the newest arrival to
+  // its publication, less the filter's (and the outputs') compute between that arrival
+  // and the hand-off.
+  struct StateStamp {
+    Clock::time_point arrival;
+    double filter_s = 0.0, compute_s = 0.0;
+  };
+  struct NoStamp {};
+  dds::AsyncWriter<twin::msg::EstimatedStatePubSubType, StateStamp> w_state(
+      node, dds::kState, kWriterSlots, stop, [&](twin::msg::EstimatedState& m, const StateStamp& s) {
+        const double latency = std::chrono::duration<double, std::milli>(Clock::now() - s.arrival).count();
+        m.latency_ms(latency);
+        std::lock_guard lock(latency_mutex);
+        latencies_ms.push_back(latency);
+        run_latency_ms.push_back(latency);
+        run_overhead_ms.push_back(latency - 1e3 * s.filter_s);
+        run_service_ms.push_back(latency - 1e3 * s.compute_s);
+      });
+  dds::AsyncWriter<twin::msg::InnovationPubSubType, NoStamp> w_innovation(node, kInnovation, kWriterSlots, stop);
   const auto wall_start = Clock::now();
   double source_advanced = 0.0;  // s of source time the engines advanced, all vehicles
-  twin::msg::EstimatedState state_msg;
-  // The innovations of the updates of one advance, written after its states: a state's
-  // latency does not wait for the innovations of the updates before it in a burst (at
-  // 1 kHz over SHM, p99 beyond the filter 1.4-1.6 ms against 3.8-4.0 ms interleaved:
-  // docs/performance.md). The first n_pending are this advance's (the messages are kept
-  // for their storage).
   std::vector<twin::msg::Innovation> pending_innovations;
   std::size_t n_pending = 0;
   Clock::time_point newest_arrival = Clock::now();
+  bool backlog = false;  // the last take of inputs found more than kBacklogItems queued
+  std::optional<Clock::time_point> first_arrival;  // of the run's first sensor batch
 
-  Eigen::VectorXd q_std, qd_std;
   const auto filter_total = [&] {
     double s = 0.0;
     for (const auto& [id, v] : twins) s += v.engine->counts().filter_seconds;
@@ -194,6 +219,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     observer::Filter& f = e.filter();
     const mbs::Data& d = f.estimate();
     const mbs::Model& m = e.model();
+    twin::msg::EstimatedState& state_msg = w_state.acquire();  // (a pooled message: its sequences keep their storage)
     state_msg.vehicle_id(v.vehicle);
     state_msg.header().session_id(v.session);
     state_msg.header().sequence_number(++v.seq_state);
@@ -205,12 +231,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
       names.clear();
       for (const auto& c : m.coords) names.push_back(c.name);
     }
-    state_msg.q(std::vector<double>(d.q.data(), d.q.data() + m.nq));
-    state_msg.qd(std::vector<double>(d.qd.data(), d.qd.data() + m.nq));
-    // Standard deviations of every coordinate and velocity: the filter's P through R.
-    f.coordinate_std(q_std, qd_std);
-    state_msg.q_std(std::vector<double>(q_std.data(), q_std.data() + m.nq));
-    state_msg.qd_std(std::vector<double>(qd_std.data(), qd_std.data() + m.nq));
+    state_msg.q().assign(d.q.data(), d.q.data() + m.nq);
+    state_msg.qd().assign(d.qd.data(), d.qd.data() + m.nq);
+    // Standard deviations of every coordinate and velocity: the filter's P through R (at
+    // the outputs' std_rate, StateOutputs::evaluate).
+    state_msg.q_std().assign(v.values.q_std.data(), v.values.q_std.data() + m.nq);
+    state_msg.qd_std().assign(v.values.qd_std.data(), v.values.qd_std.data() + m.nq);
     // The outputs' names and units are written once (every vehicle's twin has the same
     // model and observer file), their values at each state.
     auto& outs = state_msg.outputs();
@@ -227,14 +253,9 @@ int run_observer_service(const ObserverServiceOptions& o) {
       outs[k].std_dev(v.values.std[k]);
     }
     state_msg.real_time_factor(snap.real_time_factor);
-    const double latency = std::chrono::duration<double, std::milli>(Clock::now() - newest_arrival).count();
-    state_msg.latency_ms(latency);
-    latencies_ms.push_back(latency);
-    run_latency_ms.push_back(latency);
     const double filter_since = filter_total() - filter_at_arrival;
-    run_overhead_ms.push_back(latency - 1e3 * filter_since);
-    run_service_ms.push_back(latency - 1e3 * (filter_since + output_seconds - outputs_at_arrival));
-    if (w_state.write(state_msg, t_ns, stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) ++published_states;
+    w_state.commit(t_ns, StateStamp{newest_arrival, filter_since, filter_since + output_seconds - outputs_at_arrival},
+                   !backlog);
   };
 
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
@@ -256,8 +277,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
     // twin/innovation: one sample per update, with each reading it took (the outcome lists
     // the finite ones, in order; an update of none has no innovation).
     if (u.outcome.innovation.empty()) return;
-    if (n_pending == pending_innovations.size()) pending_innovations.emplace_back();
-    twin::msg::Innovation& m = pending_innovations[n_pending++];
+    // (Keeping up, they wait for the end of the advance: a state written after the
+    // innovations of the updates before it in a burst waited for them, p99 beyond the
+    // filter 3.8-4.0 ms against 1.4-1.6 ms with them after the burst. The first n_pending
+    // are this advance's; the messages are kept for their storage.)
+    if (!backlog && n_pending == pending_innovations.size()) pending_innovations.emplace_back();
+    twin::msg::Innovation& m = backlog ? w_innovation.acquire() : pending_innovations[n_pending++];
     m.vehicle_id(v.vehicle);
     m.header().session_id(v.session);
     m.header().sequence_number(++v.seq_innovation);
@@ -281,6 +306,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     }
     m.nis(u.outcome.nis);
     m.dof(static_cast<std::uint32_t>(u.outcome.used));
+    if (backlog) w_innovation.commit(u.t_ns, NoStamp{});
   };
 
   const auto advance = [&](VehicleTwin& v, bool flush) {
@@ -288,13 +314,14 @@ int run_observer_service(const ObserverServiceOptions& o) {
     v.engine->advance(flush, [&](const EngineUpdate& u) { on_update(v, u); });
     if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
     for (std::size_t k = 0; k < n_pending; ++k) {
-      auto& m = pending_innovations[k];
-      if (w_innovation.write(m, m.header().source_time_ns(), stop) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-        ++published_innovations;
+      const std::int64_t t_ns = pending_innovations[k].header().source_time_ns();
+      std::swap(w_innovation.acquire(), pending_innovations[k]);
+      w_innovation.commit(t_ns, NoStamp{}, /*here=*/true);
     }
     n_pending = 0;
   };
 
+  std::vector<double> window_ms;  // (refresh_snapshot's: the latencies it sorts)
   const auto refresh_snapshot = [&](bool final) {
     std::lock_guard lock(snapshot_mutex);
     long sensors = 0, late = 0, ooo = 0, gated = 0, nf = 0, unknown = 0, updates = 0, failed = 0, bywire = 0;
@@ -346,14 +373,21 @@ int run_observer_service(const ObserverServiceOptions& o) {
     snap.vehicles = static_cast<long>(twins.size());
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     snap.real_time_factor = wall > 0.0 ? source_advanced / wall : 0.0 / 0.0;
-    snap.states = published_states, snap.innovations = published_innovations, snap.dropped_pending = dropped_pending;
+    snap.states = static_cast<long>(w_state.written_ok()), snap.innovations = static_cast<long>(w_innovation.written_ok());
+    snap.dropped_pending = dropped_pending;
     // Latency percentiles over the last second of wall time (at the end: what is left).
-    if (!latencies_ms.empty() && (final || Clock::now() - percentiles_at >= std::chrono::seconds(1))) {
-      std::sort(latencies_ms.begin(), latencies_ms.end());
-      snap.latency_p50_ms = latencies_ms[latencies_ms.size() / 2];
-      snap.latency_p99_ms = latencies_ms[std::min(latencies_ms.size() - 1, latencies_ms.size() * 99 / 100)];
-      latencies_ms.clear();
-      percentiles_at = Clock::now();
+    if (final || Clock::now() - percentiles_at >= std::chrono::seconds(1)) {
+      {
+        std::lock_guard latency_lock(latency_mutex);
+        window_ms.swap(latencies_ms);
+        latencies_ms.clear();
+      }
+      if (!window_ms.empty()) {
+        std::sort(window_ms.begin(), window_ms.end());
+        snap.latency_p50_ms = window_ms[window_ms.size() / 2];
+        snap.latency_p99_ms = window_ms[std::min(window_ms.size() - 1, window_ms.size() * 99 / 100)];
+        percentiles_at = Clock::now();
+      }
     }
   };
 
@@ -417,6 +451,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
         if (std::string(b.header().session_id()) == std::string(c->header().session_id())) on_batch(twins[p->first], b);
       pending.erase(p);
     } else if (const auto* b = std::get_if<twin::msg::SensorBatch>(&item.msg)) {
+      if (!first_arrival) first_arrival = item.arrival;
       newest_arrival = item.arrival;
       filter_at_arrival = item.filter_seconds;
       outputs_at_arrival = item.output_seconds;
@@ -456,6 +491,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
       // (Waits up to 1 ms for the first input when the last pass had none.)
       items.clear();
       n = receiver.take(items, std::chrono::microseconds(n == 0 ? 1000 : 0));
+      backlog = n > kBacklogItems;
       for (const auto& item : items) on_item(item);
       for (auto& [id, v] : twins)
         if (!v.ended) advance(v, false);
@@ -490,11 +526,15 @@ int run_observer_service(const ObserverServiceOptions& o) {
       if (o.duration_s > 0 && std::chrono::duration<double>(Clock::now() - wall_start).count() >= o.duration_s) break;
     }
     for (auto& [id, v] : twins) end_session(v, stop() ? "stopped" : "duration reached");
+    w_state.flush();
+    w_innovation.flush();
     refresh_snapshot(true);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     status = 1;
   }
+  w_state.flush();
+  w_innovation.flush();
   for (auto* w : {w_state.get(), w_innovation.get()}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
   if (!o.summary_json.empty()) {
     // The whole run: counts (as the last health report), real-time factor, latencies.
@@ -525,8 +565,16 @@ int run_observer_service(const ObserverServiceOptions& o) {
       j["real_time_factor"] = snap.real_time_factor;
     }
     j["wall_s"] = std::chrono::duration<double>(Clock::now() - wall_start).count();
+    // From the first sensor batch's arrival to here: the session's share of wall_s.
+    j["session_wall_s"] = first_arrival ? std::chrono::duration<double>(Clock::now() - *first_arrival).count() : 0.0;
     j["source_s"] = source_advanced;
     j["filter_s"] = filter_total();
+    // The engine thread's CPU time over the run (this thread): against wall_s, whether the
+    // engine was short of CPU or short of input.
+    timespec cpu{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu);
+    j["engine_cpu_s"] = static_cast<double>(cpu.tv_sec) + 1e-9 * static_cast<double>(cpu.tv_nsec);
+    std::lock_guard latency_lock(latency_mutex);
     j["latency_ms"] = percentiles(run_latency_ms);
     j["latency_beyond_filter_ms"] = percentiles(run_overhead_ms);
     // ... and less the named outputs' (their values and standard deviations) too: what

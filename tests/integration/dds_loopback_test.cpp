@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -13,8 +14,10 @@
 #include "catalogPubSubTypes.h"
 #include "ingest/mcap/reader.hpp"
 #include "sensorsPubSubTypes.h"
+#include "services/common/async_writer.hpp"
 #include "services/common/node.hpp"
 #include "services/common/raw_type.hpp"
+#include "services/common/wire_header.hpp"
 #include "services/record/recorder.hpp"
 
 namespace {
@@ -114,6 +117,62 @@ TEST(Profiles, LatchedCatalogReachesALateJoiner) {
   EXPECT_EQ(got.vehicle_id().to_string(), "late");
   ASSERT_EQ(got.channels().size(), 1u);
   EXPECT_EQ(got.channels()[0].name().to_string(), "imu.accel.x");
+}
+
+TEST(AsyncWriter, WritesEverySampleInCommitOrderFromEitherThreadWithItsKey) {
+  // 900 batches of two vehicles through 8 slots, alternating runs handed to the worker
+  // and written on the caller's thread: a reliable KEEP_ALL reader gets each one once, in
+  // order per vehicle; the hook ran for each; the instance keys are the vehicles'. (Within
+  // the stream profile's 500 samples per instance: the reader takes them at the end.)
+  twin::dds::Node sub(node_options("test-async-reader"));
+  auto* reader = sub.reader("twin/sensors", nullptr, /*raw=*/true);
+  twin::dds::Node pub(node_options("test-async-writer"));
+  struct Stamp {
+    std::uint64_t seq = 0;
+  };
+  std::uint64_t stamped = 0;
+  {
+    twin::dds::AsyncWriter<twin::msg::SensorBatchPubSubType, Stamp> w(
+        pub, "twin/sensors", 8, [] { return false; },
+        [&](twin::msg::SensorBatch& b, const Stamp& s) {
+          b.first_time_ns(static_cast<std::int64_t>(s.seq) * 1000);  // (set on the writing thread)
+          ++stamped;
+        });
+    ASSERT_TRUE(twin::dds::wait_for_readers(w.get(), 1, 10s, nullptr));
+    for (std::uint64_t k = 1; k <= 900; ++k) {
+      twin::msg::SensorBatch& b = w.acquire();
+      b.vehicle_id(k % 2 ? "car" : "scooter");
+      b.header().session_id("s");
+      b.header().sequence_number(k);
+      b.values({static_cast<double>(k)});
+      w.commit(static_cast<std::int64_t>(k), Stamp{k}, /*here=*/(k / 50) % 2 == 1);
+    }
+    w.flush();
+    EXPECT_EQ(w.written_ok(), 900u);
+    w.get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+  }
+  EXPECT_EQ(stamped, 900u);
+  twin::dds::RawSample raw;
+  eprosima::fastdds::dds::SampleInfo info;
+  std::map<std::string, std::uint64_t> last;
+  std::set<eprosima::fastrtps::rtps::InstanceHandle_t> handles;
+  std::size_t got = 0;
+  for (int i = 0; i < 500 && got < 900; ++i) {  // bounded: 10 s
+    while (reader->take_next_sample(&raw, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      const auto h = twin::dds::read_wire_header(raw.bytes, "s");  // (SensorBatch: vehicle_id, then the header)
+      ASSERT_TRUE(h);
+      EXPECT_GT(h->sequence_number, last[h->vehicle_id]) << h->vehicle_id;
+      last[h->vehicle_id] = h->sequence_number;
+      handles.insert(info.instance_handle);
+      ++got;
+    }
+    if (got < 900) std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_EQ(got, 900u);
+  EXPECT_EQ(last["car"], 899u);
+  EXPECT_EQ(last["scooter"], 900u);
+  EXPECT_EQ(handles.size(), 2u);  // one instance per vehicle
 }
 
 }  // namespace

@@ -99,7 +99,8 @@ TEST(RawType, KeepsBytesAndComputesTheGeneratedKey) {
 
   twin::dds::RawType raw(std::make_unique<twin::msg::SensorBatchPubSubType>());
   EXPECT_EQ(std::string(raw.getName()), "twin::msg::SensorBatch");
-  twin::dds::RawSample sample{serialize<twin::msg::SensorBatchPubSubType>(b)};
+  twin::dds::RawSample sample;
+  sample.bytes = serialize<twin::msg::SensorBatchPubSubType>(b);
   eprosima::fastrtps::rtps::InstanceHandle_t handle;
   ASSERT_TRUE(raw.getKey(&sample, &handle));
   EXPECT_EQ(handle, expected);
@@ -109,6 +110,37 @@ TEST(RawType, KeepsBytesAndComputesTheGeneratedKey) {
   twin::dds::RawSample back;
   ASSERT_TRUE(raw.deserialize(&payload, &back));
   EXPECT_EQ(back.bytes, sample.bytes);
+}
+
+TEST(RawType, ASampleSerializedHereCarriesItsKeyAndAReceivedOneIsDecodedForIt) {
+  twin::msg::SensorBatchPubSubType typed;
+  twin::msg::SensorBatch a, b;
+  fill_header(a, "car-7", "DS1", 5, 10);
+  fill_header(b, "scooter-2", "DS1", 5, 10);
+  eprosima::fastrtps::rtps::InstanceHandle_t key_a, key_b;
+  ASSERT_TRUE(typed.getKey(&a, &key_a));
+  ASSERT_TRUE(typed.getKey(&b, &key_b));
+  ASSERT_NE(key_a, key_b);
+
+  twin::dds::RawSample sample;
+  ASSERT_TRUE(twin::dds::serialize_to_raw(typed, &a, sample));
+  EXPECT_TRUE(sample.key_known);
+  EXPECT_EQ(sample.key, key_a);
+  twin::dds::RawType raw(std::make_unique<twin::msg::SensorBatchPubSubType>());
+  eprosima::fastrtps::rtps::InstanceHandle_t handle;
+  ASSERT_TRUE(raw.getKey(&sample, &handle));
+  EXPECT_EQ(handle, key_a);
+
+  // Bytes taken from the wire into the same sample: its key is theirs, not the one
+  // serialize_to_raw left.
+  twin::dds::RawSample other;
+  ASSERT_TRUE(twin::dds::serialize_to_raw(typed, &b, other));
+  SerializedPayload_t payload(raw.getSerializedSizeProvider(&other)());
+  ASSERT_TRUE(raw.serialize(&other, &payload));
+  ASSERT_TRUE(raw.deserialize(&payload, &sample));
+  EXPECT_FALSE(sample.key_known);
+  ASSERT_TRUE(raw.getKey(&sample, &handle));
+  EXPECT_EQ(handle, key_b);
 }
 
 TEST(TypeRegistry, EveryTopicHasATypeWithCompleteIdl) {

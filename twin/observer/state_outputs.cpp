@@ -84,8 +84,9 @@ void StateOutputs::evaluate(Filter& f, Values& out, double std_period_s) const {
   out.value = read(f.estimate());
   const double t = f.estimate().t, since = t - out.std_time;
   // (Half a microsecond short of the period: source times in ns, a rate's period in s.)
-  if (out.std.size() == names_.size() && since >= 0.0 && since < std_period_s - 5e-7) return;
+  if (out.std.size() == names_.size() && out.q_std.size() == m_->nq && since >= 0.0 && since < std_period_s - 5e-7) return;
   out.std_time = t;
+  f.coordinate_std(out.q_std, out.qd_std);
   out.std = f.std_of([this](const mbs::Data& x) { return read(x); });
   for (std::size_t k = 0; k < out.std.size(); ++k)
     if (!has_std_[k]) out.std[k] = std::numeric_limits<double>::quiet_NaN();

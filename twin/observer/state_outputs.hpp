@@ -42,9 +42,12 @@ class StateOutputs {
   std::vector<double> read(const mbs::Data& d) const;
   // The values at the filter's estimate, and their standard deviations, computed again
   // when std_period_s of source time has passed since out's last (0: every time; out's
-  // first, or when time went back); in between out keeps the last.
+  // first, or when time went back); in between out keeps the last. The coordinates' and
+  // velocities' standard deviations (Filter::coordinate_std, twin/state's q_std, qd_std)
+  // follow the same schedule.
   struct Values {
     std::vector<double> value, std;
+    Eigen::VectorXd q_std, qd_std;
     double std_time = 0.0;  // s, the estimate's time of std
   };
   void evaluate(Filter& f, Values& out, double std_period_s) const;
