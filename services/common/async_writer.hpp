@@ -54,12 +54,18 @@ class AsyncWriter {
   // their storage). Waits while every slot is in flight. Fill it, then commit().
   Sample& acquire() {
     std::unique_lock lock(mutex_);
+    if (committed_ - written_ >= slots_.size() && idle_) {
+      lock.unlock();
+      wake_worker_.notify_one();  // (every slot waiting for a worker that was not woken)
+      lock.lock();
+    }
     slot_free_.wait(lock, [&] { return committed_ - written_ < slots_.size(); });
     return slots_[committed_ % slots_.size()].sample;
   }
 
   // Hands the slot acquire() gave to the worker; with `here`, writes it on this thread
   // instead when the worker has nothing in flight (else it queues, to keep the order).
+  // Call kick() after the last of a burst of commits.
   void commit(std::int64_t source_time_ns, const Tag& tag, bool here = false) {
     bool wake;
     {
@@ -78,15 +84,27 @@ class AsyncWriter {
         return;
       }
       ++committed_;
-      wake = idle_;
+      // (A worker busy with the samples before this one takes it without a wake-up; an
+      // idle one is woken once kWakeBatch are waiting, or by kick(): at full speed one
+      // futex call and context switch per 16 samples instead of one per sample.)
+      wake = idle_ && committed_ - written_ >= kWakeBatch;
     }
-    // (A worker busy with the samples before this one takes it without a wake-up: at full
-    // speed, one futex call per burst instead of one per sample.)
+    if (wake) wake_worker_.notify_one();
+  }
+
+  // Wakes the worker for what is waiting (fewer than kWakeBatch): after a burst of commits.
+  void kick() {
+    bool wake;
+    {
+      std::lock_guard lock(mutex_);
+      wake = idle_ && written_ < committed_;
+    }
     if (wake) wake_worker_.notify_one();
   }
 
   // Waits until every committed sample has been written (or given up at stop()).
   void flush() {
+    kick();
     std::unique_lock lock(mutex_);
     slot_free_.wait(lock, [&] { return written_ == committed_; });
   }
@@ -98,6 +116,7 @@ class AsyncWriter {
   eprosima::fastdds::dds::DataWriter* get() { return writer_; }
 
  private:
+  static constexpr std::uint64_t kWakeBatch = 16;
   struct Slot {
     Sample sample;
     std::int64_t source_time_ns = 0;

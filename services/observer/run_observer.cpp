@@ -313,6 +313,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
     const double t0 = v.engine->started() ? v.engine->filter().estimate().t : 0.0;
     v.engine->advance(flush, [&](const EngineUpdate& u) { on_update(v, u); });
     if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
+    w_state.kick();
+    w_innovation.kick();
     for (std::size_t k = 0; k < n_pending; ++k) {
       const std::int64_t t_ns = pending_innovations[k].header().source_time_ns();
       std::swap(w_innovation.acquire(), pending_innovations[k]);
