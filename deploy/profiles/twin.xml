@@ -63,9 +63,13 @@
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <!-- A new participant announces itself 10 times 20 ms apart: a replay that
+                 starts against a running twin and recorder matched them in 23 to 28 ms,
+                 against 24 to 350 ms with 5 times 100 ms (a missed first announcement
+                 waited 100 ms for the next). -->
             <initialAnnouncements>
-              <count>5</count>
-              <period><nanosec>100000000</nanosec></period>
+              <count>10</count>
+              <period><nanosec>20000000</nanosec></period>
             </initialAnnouncements>
           </discovery_config>
         </builtin>
@@ -83,9 +87,13 @@
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <!-- A new participant announces itself 10 times 20 ms apart: a replay that
+                 starts against a running twin and recorder matched them in 23 to 28 ms,
+                 against 24 to 350 ms with 5 times 100 ms (a missed first announcement
+                 waited 100 ms for the next). -->
             <initialAnnouncements>
-              <count>5</count>
-              <period><nanosec>100000000</nanosec></period>
+              <count>10</count>
+              <period><nanosec>20000000</nanosec></period>
             </initialAnnouncements>
           </discovery_config>
         </builtin>
@@ -108,9 +116,13 @@
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <!-- A new participant announces itself 10 times 20 ms apart: a replay that
+                 starts against a running twin and recorder matched them in 23 to 28 ms,
+                 against 24 to 350 ms with 5 times 100 ms (a missed first announcement
+                 waited 100 ms for the next). -->
             <initialAnnouncements>
-              <count>5</count>
-              <period><nanosec>100000000</nanosec></period>
+              <count>10</count>
+              <period><nanosec>20000000</nanosec></period>
             </initialAnnouncements>
           </discovery_config>
         </builtin>
