@@ -204,8 +204,10 @@
         </resourceLimitsQos>
       </topic>
       <times>
-        <!-- acknowledgements within 0.1 s (the default, 3 s, would hold a finishing writer) -->
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <!-- acknowledgements within 20 ms (the default, 3 s, would hold a finishing writer;
+             100 ms held every service's last health report that long). A writer sends
+             periodic heartbeats only while a reader has not acknowledged everything. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
@@ -246,8 +248,10 @@
         </resourceLimitsQos>
       </topic>
       <times>
-        <!-- acknowledgements within 0.1 s (the default, 3 s, would hold a finishing writer) -->
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <!-- acknowledgements within 20 ms (the default, 3 s, would hold a finishing writer;
+             100 ms held every service's last health report that long). A writer sends
+             periodic heartbeats only while a reader has not acknowledged everything. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
@@ -287,8 +291,10 @@
         </resourceLimitsQos>
       </topic>
       <times>
-        <!-- acknowledgements within 0.1 s (the default, 3 s, would hold a finishing writer) -->
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <!-- acknowledgements within 20 ms (the default, 3 s, would hold a finishing writer;
+             100 ms held every service's last health report that long). A writer sends
+             periodic heartbeats only while a reader has not acknowledged everything. -->
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>

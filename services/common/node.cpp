@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
@@ -9,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <spdlog/spdlog.h>
@@ -21,6 +24,10 @@
 #endif
 
 namespace twin::dds {
+
+namespace {
+std::atomic<int> g_live_participants{0};  // Nodes whose participant exists (exit_process)
+}  // namespace
 
 using eprosima::fastdds::dds::DomainParticipantFactory;
 using eprosima::fastrtps::types::ReturnCode_t;
@@ -85,6 +92,7 @@ Node::Node(const NodeOptions& options) : service_name_(options.service_name) {
     throw DdsError("could not create a DDS participant with profile '" + options.participant_profile + "' on domain " +
                    std::to_string(domain_));
   }
+  ++g_live_participants;
   publisher_ = participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) throw DdsError("could not create publisher/subscriber");
@@ -96,6 +104,17 @@ Node::~Node() {
   if (participant_ == nullptr) return;
   participant_->delete_contained_entities();
   DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  --g_live_participants;
+}
+
+void exit_process(int status) {
+  spdlog::shutdown();
+  eprosima::fastdds::dds::Log::Flush();
+  std::fflush(nullptr);
+  // (A participant still alive: the factory's destructor deletes it, and its peers see it
+  // leave instead of waiting out its lease.)
+  if (g_live_participants.load() != 0) std::exit(status);
+  std::_Exit(status);
 }
 
 eprosima::fastdds::dds::Topic* Node::topic(const TopicInfo& info, bool raw) {

@@ -77,6 +77,13 @@ class Node {
   std::map<std::string, eprosima::fastdds::dds::Topic*, std::less<>> topics_;
 };
 
+// Ends the process with `status`: flushes the logs and stdio and, once no Node is left
+// (every participant deleted, so its peers saw it leave), exits without the static
+// destructors. Fast DDS 2.9's DomainParticipantFactory destructor sleeps 100 ms at exit
+// with nothing left to do: a tenth of a second at the end of every service, 9 % of a
+// replay of the car's 14 s at full speed. For a service's main, after its work is done.
+[[noreturn]] void exit_process(int status);
+
 // Blocks until `writer` has at least `count` matched readers or `timeout` passes.
 bool wait_for_readers(eprosima::fastdds::dds::DataWriter* writer, int count, std::chrono::milliseconds timeout,
                       const std::function<bool()>& stop);

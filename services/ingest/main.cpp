@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/common/node.hpp"
 #include "services/common/logging.hpp"
 #include "services/common/shutdown.hpp"
 #include "services/ingest/ingest_service.hpp"
@@ -42,10 +43,11 @@ int main(int argc, char** argv) {
   }
   twin::dds::setup_logging("twin-ingest", log_level);
   twin::dds::Shutdown::install();
+  int status = 1;
   try {
-    return options.from_mcap.empty() ? twin::services::run_session(options) : twin::services::run_replay(options);
+    status = options.from_mcap.empty() ? twin::services::run_session(options) : twin::services::run_replay(options);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
-    return 1;
   }
+  twin::dds::exit_process(status);
 }

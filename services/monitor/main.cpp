@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/common/node.hpp"
 #include "services/common/logging.hpp"
 #include "services/common/shutdown.hpp"
 #include "services/monitor/monitor_service.hpp"
@@ -35,10 +36,11 @@ int main(int argc, char** argv) {
 
   twin::dds::setup_logging("twin-monitor", log_level);
   twin::dds::Shutdown::install();
+  int status = 1;
   try {
-    return twin::services::run_monitor(options);
+    status = twin::services::run_monitor(options);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
-    return 1;
   }
+  twin::dds::exit_process(status);
 }

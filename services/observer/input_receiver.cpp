@@ -22,6 +22,7 @@ InputReceiver::InputReceiver(DataReader* catalog, DataReader* sensors, DataReade
 
 InputReceiver::~InputReceiver() {
   stop_ = true;
+  wake_.set_trigger_value(true);  // (else the thread sat out its wait: 100 ms at every exit)
   has_room_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
@@ -37,12 +38,13 @@ std::size_t InputReceiver::drain(DataReader* r, std::vector<Item>& into) {
 
 void InputReceiver::run() {
   using namespace eprosima::fastdds::dds;
-  // Woken by data on any of the four readers (the wait's timeout only checks stop_).
+  // Woken by data on any of the four readers, or by the destructor (wake_).
   WaitSet ws;
   for (DataReader* r : {catalog_, sensors_, bywire_, health_}) {
     r->get_statuscondition().set_enabled_statuses(StatusMask::data_available());
     ws.attach_condition(r->get_statuscondition());
   }
+  ws.attach_condition(wake_);
   std::vector<Item> pass, health;
   ConditionSeq active;
   while (!stop_) {

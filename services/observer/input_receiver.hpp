@@ -23,6 +23,7 @@
 #include <variant>
 #include <vector>
 
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 
 #include "bywire.h"
@@ -67,6 +68,7 @@ class InputReceiver {
   eprosima::fastdds::dds::DataReader *catalog_, *sensors_, *bywire_, *health_;
   std::size_t capacity_;
   std::atomic<bool> stop_{false};
+  eprosima::fastdds::dds::GuardCondition wake_;  // ends the thread's wait at once (~InputReceiver)
   std::atomic<double> filter_clock_{0.0}, output_clock_{0.0};
   std::mutex mutex_;
   std::condition_variable has_items_, has_room_;

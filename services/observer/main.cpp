@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/common/node.hpp"
 #include "services/common/logging.hpp"
 #include "services/common/shutdown.hpp"
 #include "services/observer/observer_service.hpp"
@@ -56,10 +57,11 @@ int main(int argc, char** argv) {
 
   twin::dds::setup_logging("twin-observer", log_level);
   twin::dds::Shutdown::install();
+  int status = 1;
   try {
-    return twin::services::run_observer_service(o);
+    status = twin::services::run_observer_service(o);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
-    return 1;
   }
+  twin::dds::exit_process(status);
 }

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/common/node.hpp"
 #include "services/common/health.hpp"
 #include "services/common/logging.hpp"
 #include "services/common/shutdown.hpp"
@@ -44,6 +45,7 @@ int main(int argc, char** argv) {
 
   twin::dds::setup_logging("twin-record", log_level);
   twin::dds::Shutdown::install();
+  int status = 1;
   try {
     twin::dds::Node node(options.node);
     twin::services::Recorder recorder(options, node);
@@ -89,9 +91,9 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
     if (!options.summary_json.empty()) std::ofstream(options.summary_json) << summary.dump(2) << "\n";
-    return 0;
+    status = 0;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
-    return 1;
   }
+  twin::dds::exit_process(status);
 }

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/common/node.hpp"
 #include "services/twinctl/estimate_command.hpp"
 #include "services/twinctl/mcap_commands.hpp"
 #include "services/twinctl/metrics_commands.hpp"
@@ -32,5 +33,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "twinctl: %s\n", e.what());
     return 1;
   }
-  return exit_code;
+  twin::dds::exit_process(exit_code);
 }
