@@ -58,10 +58,11 @@ void ErrorEkf::propagate(double h) {
       }
     }
   }
-  // P <- F P F^T + Q.
+  // P <- F P F^T + Q: its lower triangle, mirrored (symmetric by construction, at half
+  // the second product's flops).
   Ft_.noalias() = F_ * P_;
-  P_.noalias() = Ft_ * F_.transpose();
-  P_ = 0.5 * (P_ + P_.transpose());
+  P_.triangularView<Eigen::Lower>() = Ft_ * F_.transpose();
+  P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
   add_plant_noise(h, P_);
 }
 
