@@ -5,7 +5,7 @@
 #
 #   tests/bench/twin_pipeline.sh [--build DIR] [--runs N] [--duration S] [--participant P]
 #                                [--state-rate HZ] [--no-record] [--only rtf|latency]
-#                                [--twin-observer FILE]
+#                                [--twin-observer FILE] [--monitor]
 #
 # The session: the by-wire car's J-turn (twinctl observer-session, its observer file's IMU
 # at 1 kHz, six channels, wheel speeds at 100 Hz, by-wire commands at 100 Hz), S seconds
@@ -13,8 +13,10 @@
 #   rtf      twin-ingest --speed max -> twin-observer (errorEKF; --twin-observer: another
 #            observer file for the twin, e.g. with outputs.select) + twin-record, on the
 #            participant profile P (default shm; twin/state at HZ of source time, default
-#            every update; --no-record: without twin-record): the wall time from twin-ingest's start to
-#            twin-observer's exit; real-time factor = S / wall. N runs (default 3).
+#            every update; --no-record: without twin-record; --monitor: with twin-monitor too,
+#            tests/bench/car_monitor.yaml: comfort on the IMU, the twin's yaw rate against the
+#            gyroscope): the wall time from twin-ingest's start to twin-observer's exit;
+#            real-time factor = S / wall. N runs (default 3).
 #   latency  the same at --speed 1 (the session's own pace): twin-observer's latency from
 #            a sample's arrival to the publication of the state it released, and the same
 #            less the filter's compute in between, and less the filter's and the named
@@ -29,6 +31,7 @@ duration=14
 participant=shm
 state_rate=0
 record=1
+monitor=0
 only="rtf,latency"
 twin_obs=""  # the twin's observer file, when not the session's (outputs.select, std_rate)
 while [ $# -gt 0 ]; do
@@ -39,6 +42,7 @@ while [ $# -gt 0 ]; do
     --participant) participant="$2"; shift 2 ;;
     --state-rate) state_rate="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
+    --monitor) monitor=1; shift ;;
     --only) only="$2"; shift 2 ;;
     --twin-observer) twin_obs="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d'; exit 0 ;;
@@ -53,7 +57,7 @@ export TWIN_LOG_LEVEL="${TWIN_LOG_LEVEL:-warn}"
 model="$root/twin/models/bywire_car.yaml"
 obs="$root/examples/observers/bywire_car_imu_wheels.yaml"
 twin_obs="${twin_obs:-$obs}"
-for exe in twin-ingest twin-observer twin-record twinctl; do
+for exe in twin-ingest twin-observer twin-record twin-monitor twinctl; do
   [ -x "$bin/$exe" ] || { echo "twin_pipeline.sh: $bin/$exe missing: build first" >&2; exit 2; }
 done
 
@@ -84,6 +88,14 @@ run_once() {
     pids+=("$rec")
     subscribers=2
   fi
+  local mon=""
+  if [ "$monitor" = 1 ]; then
+    "$bin/twin-monitor" --config "$root/tests/bench/car_monitor.yaml" --participant "$participant" --exit-on-end \
+      --summary-json "$out/$name.monitor.json" > "$out/$name.monitor.log" 2>&1 &
+    mon=$!
+    pids+=("$mon")
+    subscribers=$((subscribers + 1))
+  fi
   sleep 2  # (discovery)
   local t0 t1
   t0=$(date +%s.%N)
@@ -95,11 +107,14 @@ run_once() {
     kill -TERM "$rec" 2>/dev/null || true
     wait "$rec" || true
   fi
+  if [ -n "$mon" ]; then
+    wait "$mon" || true  # (it ends its session 1 s after the twin's last state)
+  fi
   python3 -c "print(f'{$t1 - $t0:.3f}')"
 }
 
 echo "twin pipeline: the car's J-turn, $duration s, errorEKF, participant $participant, state rate $state_rate Hz" \
-  "(0: every update), recorder $record, $runs runs"
+  "(0: every update), recorder $record, monitor $monitor, $runs runs"
 rtf=()
 [[ ",$only," == *",rtf,"* ]] && for k in $(seq 1 "$runs"); do
   wall=$(run_once "rtf_$k" max)
