@@ -20,6 +20,7 @@
 #include "sensorsPubSubTypes.h"
 #include "statePubSubTypes.h"
 #include "services/common/health.hpp"
+#include "services/common/state_view.hpp"
 #include "services/common/raw_type.hpp"
 #include "services/common/shutdown.hpp"
 #include "services/common/typed_io.hpp"
@@ -146,6 +147,7 @@ int run_monitor(const MonitorOptions& o) {
   dds::TypedWriter<twin::msg::ComfortMetricsPubSubType> w_comfort(node, kComfort);
   dds::TypedWriter<twin::msg::ValidationMetricsPubSubType> w_validation(node, kValidation);
 
+  std::atomic<long> unreadable_states{0};  // twin/state samples whose bytes are no EstimatedState
   // Health counters are read from the heartbeat thread: a snapshot under a mutex.
   std::mutex snapshot_mutex;
   monitor::EngineCounters snapshot;
@@ -157,7 +159,7 @@ int run_monitor(const MonitorOptions& o) {
     r.counters.push_back({std::string(dds::kSensors), snapshot.samples, snapshot.missing_batches,
                           snapshot.nan_skipped + snapshot.refused_samples});
     r.counters.push_back({"twin/sensors:time_gaps", snapshot.gaps, snapshot.gap_samples, 0});
-    r.counters.push_back({std::string(kState), snapshot.states, 0, 0});
+    r.counters.push_back({std::string(kState), snapshot.states, 0, static_cast<std::uint64_t>(unreadable_states.load())});
     r.counters.push_back({std::string(dds::kByWire), bywire_samples.load(), 0, 0});
     r.counters.push_back({std::string(kComfort), published_comfort, 0, 0});
     r.counters.push_back({std::string(kValidation), published_validation, 0, 0});
@@ -173,7 +175,7 @@ int run_monitor(const MonitorOptions& o) {
   dds::RawSample raw;
   twin::msg::Catalog catalog_msg;
   twin::msg::SensorBatch batch_msg;
-  twin::msg::EstimatedState state_msg;
+  dds::StateView state_view;
   twin::msg::Health health_msg;
   twin::msg::ComfortMetrics comfort_msg;
   twin::msg::ValidationMetrics validation_msg;
@@ -221,23 +223,35 @@ int run_monitor(const MonitorOptions& o) {
       v.values = std::span<const double>(b.values().data(), b.values().size());
       engine.on_batch(v);
     });
-    n += drain<twin::msg::EstimatedStatePubSubType>(r_state, raw, state_msg, [&](const twin::msg::EstimatedState& s) {
-      last_state_at[std::string(s.vehicle_id())] = std::chrono::steady_clock::now();
-      monitor::StateView v;
-      v.vehicle_id = s.vehicle_id();
-      v.session_id = s.header().session_id();
-      v.time_ns = s.header().source_time_ns();
-      v.lookup = [&s](const std::string& name) -> std::optional<std::pair<double, std::string>> {
-        for (const auto& out : s.outputs()) {
-          if (out.name() == name) return std::make_pair(out.value(), std::string(out.unit()));
+    {
+      // (Read in place, dds::read_state_view: the twin's 1 kHz of 6 kB states with 130
+      // names each cost this service a fifth of its CPU through the generated type.)
+      SampleInfo info;
+      while (r_state->take_next_sample(&raw, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        if (!dds::read_state_view(raw.bytes, state_view)) {
+          if (unreadable_states++ == 0) spdlog::warn("{}: a sample that is no EstimatedState ({} bytes): skipped, counted as rejected", kState, raw.bytes.size());
+          continue;
         }
-        for (std::size_t i = 0; i < s.coordinate_names().size() && i < s.q().size(); ++i) {
-          if (s.coordinate_names()[i] == name) return std::make_pair(s.q()[i], std::string());
-        }
-        return std::nullopt;
-      };
-      engine.on_state(v);
-    });
+        const dds::StateView& s = state_view;
+        ++n;
+        last_state_at[std::string(s.vehicle_id)] = std::chrono::steady_clock::now();
+        monitor::StateView v;
+        v.vehicle_id = s.vehicle_id;
+        v.session_id = s.session_id;
+        v.time_ns = s.source_time_ns;
+        v.lookup = [&s](const std::string& name) -> std::optional<std::pair<double, std::string>> {
+          for (const auto& out : s.outputs) {
+            if (out.name == name) return std::make_pair(out.value, std::string(out.unit));
+          }
+          for (std::size_t i = 0; i < s.coordinate_names.size() && i < s.q.size(); ++i) {
+            if (s.coordinate_names[i] == name) return std::make_pair(s.q[i], std::string());
+          }
+          return std::nullopt;
+        };
+        engine.on_state(v);
+      }
+    }
     {
       SampleInfo info;
       while (r_bywire->take_next_sample(&raw, &info) == ReturnCode_t::RETCODE_OK) {

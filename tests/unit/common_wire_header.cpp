@@ -1,6 +1,7 @@
 // The hand-written header reader against the generated serializers of every type.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 
 #include <fastdds/rtps/common/SerializedPayload.h>
@@ -8,7 +9,9 @@
 #include "healthPubSubTypes.h"
 #include "metricsPubSubTypes.h"
 #include "sensorsPubSubTypes.h"
+#include "statePubSubTypes.h"
 #include "services/common/raw_type.hpp"
+#include "services/common/state_view.hpp"
 #include "services/common/type_registry.hpp"
 #include "services/common/wire_header.hpp"
 #include "terrainPubSubTypes.h"
@@ -141,6 +144,76 @@ TEST(RawType, ASampleSerializedHereCarriesItsKeyAndAReceivedOneIsDecodedForIt) {
   EXPECT_FALSE(sample.key_known);
   ASSERT_TRUE(raw.getKey(&sample, &handle));
   EXPECT_EQ(handle, key_b);
+}
+
+TEST(StateView, ReadsWhatTheGeneratedTypeWroteAndRefusesTruncatedOrCorruptBytes) {
+  twin::msg::EstimatedState m;
+  m.vehicle_id("car-7");
+  m.header().session_id("DS1");
+  m.header().sequence_number(42);
+  m.header().source_time_ns(-3);
+  m.model("bywire_car");
+  m.filter("errorEKF");
+  m.coordinate_names({"O.x", "theta_fl", "a_rather_longer_coordinate_name"});
+  m.q({1.5, -2.0, 3.25});
+  m.qd({0.1, 0.2, 0.3});
+  m.q_std({1e-3, 2e-3, 3e-3});
+  m.qd_std({4e-3, 5e-3, 6e-3});
+  twin::msg::NamedValue a, b;
+  a.name("tire_fl.Fz");
+  a.value(2150.5);
+  a.std_dev(245.0);
+  a.unit("N");
+  b.name("yaw_rate");
+  b.value(-0.25);
+  b.std_dev(std::nan(""));
+  b.unit("rad/s");
+  m.outputs({a, b});
+  m.real_time_factor(5.5);
+  m.latency_ms(0.75);
+  twin::msg::EstimatedStatePubSubType type;
+  twin::dds::RawSample raw;
+  ASSERT_TRUE(twin::dds::serialize_to_raw(type, &m, raw));
+
+  twin::dds::StateView v;
+  ASSERT_TRUE(twin::dds::read_state_view(raw.bytes, v));
+  EXPECT_EQ(v.vehicle_id, "car-7");
+  EXPECT_EQ(v.session_id, "DS1");
+  EXPECT_EQ(v.sequence_number, 42u);
+  EXPECT_EQ(v.source_time_ns, -3);
+  EXPECT_EQ(v.model, "bywire_car");
+  EXPECT_EQ(v.filter, "errorEKF");
+  ASSERT_EQ(v.coordinate_names.size(), 3u);
+  EXPECT_EQ(v.coordinate_names[2], "a_rather_longer_coordinate_name");
+  EXPECT_EQ(v.q, std::vector<double>({1.5, -2.0, 3.25}));
+  EXPECT_EQ(v.qd_std, std::vector<double>({4e-3, 5e-3, 6e-3}));
+  ASSERT_EQ(v.outputs.size(), 2u);
+  EXPECT_EQ(v.outputs[0].name, "tire_fl.Fz");
+  EXPECT_EQ(v.outputs[0].value, 2150.5);
+  EXPECT_EQ(v.outputs[0].std_dev, 245.0);
+  EXPECT_EQ(v.outputs[0].unit, "N");
+  EXPECT_EQ(v.outputs[1].unit, "rad/s");
+  EXPECT_TRUE(std::isnan(v.outputs[1].std_dev));
+  EXPECT_EQ(v.real_time_factor, 5.5);
+  EXPECT_EQ(v.latency_ms, 0.75);
+
+  // Every truncation is refused (the last byte may be padding: the bytes' own length).
+  for (std::size_t n = 0; n < raw.bytes.size(); ++n)
+    EXPECT_FALSE(twin::dds::read_state_view(std::span(raw.bytes).first(n), v)) << n;
+  // A sequence length that would run past the end sizes nothing.
+  auto corrupt = raw.bytes;
+  const std::uint32_t huge = 0x7fffffffu;
+  // (The coordinate_names length. Body offsets: vehicle_id 0..10, session_id 12..20, the
+  // sequence number 24..32, the time 32..40, model 40..55, filter 56..69, aligned to 72;
+  // the body starts after the 4-byte encapsulation.)
+  const std::size_t at = 4 + 72;
+  std::uint32_t was = 0;
+  std::memcpy(&was, corrupt.data() + at, 4);
+  ASSERT_EQ(was, 3u);
+  std::memcpy(corrupt.data() + at, &huge, 4);
+  EXPECT_FALSE(twin::dds::read_state_view(corrupt, v));
+  corrupt[1] = std::byte{7};
+  EXPECT_FALSE(twin::dds::read_state_view(corrupt, v));
 }
 
 TEST(TypeRegistry, EveryTopicHasATypeWithCompleteIdl) {
