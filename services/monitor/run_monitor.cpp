@@ -18,7 +18,6 @@
 #include "healthPubSubTypes.h"
 #include "metricsPubSubTypes.h"
 #include "sensorsPubSubTypes.h"
-#include "statePubSubTypes.h"
 #include "services/common/health.hpp"
 #include "services/common/state_view.hpp"
 #include "services/common/raw_type.hpp"

@@ -11,13 +11,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <set>
-#include <ctime>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -31,7 +31,6 @@
 #include "services/common/async_writer.hpp"
 #include "services/common/health.hpp"
 #include "services/common/shutdown.hpp"
-#include "services/common/typed_io.hpp"
 #include "services/observer/estimate_csv.hpp"
 #include "services/observer/input_receiver.hpp"
 #include "services/observer/observer_service.hpp"
@@ -181,7 +180,8 @@ int run_observer_service(const ObserverServiceOptions& o) {
   // (async_writer.hpp): the engine thread hands a filled message over and goes on with
   // the next update. Except the states while the engine keeps up with its inputs (no
   // backlog of them): it writes those itself (a writer thread can wait milliseconds for a
-  // core that the recorder holds: p99 of a state's latency 2.5 against 2.1 ms at 1 kHz).
+  // core that the recorder holds: at 1 kHz, p99 beyond the compute 2.4 to 2.5 ms with every
+  // state from the writer thread, 1.3 to 1.8 ms so).
   // A state's latency is taken just before it is serialized: from the newest arrival to
   // its publication, less the filter's (and the outputs') compute between that arrival
   // and the hand-off.
