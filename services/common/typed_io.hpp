@@ -76,7 +76,10 @@ class TypedReader : public eprosima::fastdds::dds::DataReaderListener {
 // thread instead of listening.)
 template <class PubSubType, class F>
 std::size_t drain(eprosima::fastdds::dds::DataReader* reader, RawSample& raw, typename PubSubType::type& sample, F&& f) {
-  PubSubType type;
+  // (One per thread: constructing a type support computes its type's maximum serialized
+  // size, 1024 channels' worth for a catalog: 3.6 % of twin-monitor's CPU, which drains
+  // its readers thousands of times a second.)
+  thread_local PubSubType type;
   eprosima::fastdds::dds::SampleInfo info;
   std::size_t n = 0;
   while (reader->take_next_sample(&raw, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
