@@ -49,7 +49,8 @@ int main(int argc, char** argv) {
   app.add_option("--duration", o.duration_s, "stop after this many wall seconds (0: until stopped)")->check(CLI::NonNegativeNumber);
   app.add_option("--summary-json", o.summary_json,
                  "at exit, write the counts, the real-time factor and the latency percentiles of the whole run (from a "
-                 "sample's arrival to the state it released; and beyond the filter's own compute) to this file");
+                 "sample's arrival to the state it released; and beyond the filter's own compute), and the engine "
+                 "thread's CPU time against the session's wall time, to this file");
   twin::dds::add_node_options(app, o.node);
   twin::dds::add_log_option(app, log_level);
   app.footer("Exit status: 0 done, 1 failure, 2 bad input (model, observer file, a session it cannot read).");
