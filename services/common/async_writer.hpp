@@ -16,6 +16,9 @@
 #include <thread>
 #include <vector>
 
+#include <fastdds/dds/topic/Topic.hpp>
+#include <spdlog/spdlog.h>
+
 #include "services/common/node.hpp"
 #include "services/common/raw_type.hpp"
 
@@ -25,18 +28,16 @@ template <class PubSubType, class Tag>
 class AsyncWriter {
  public:
   using Sample = typename PubSubType::type;
-  // Runs on the worker just before the sample is serialized (e.g. the latency to its
-  // publication), with the tag it was committed with; then the write's outcome.
+  // Runs on the writing thread just before the sample is serialized (e.g. the latency to
+  // its publication), with the tag it was committed with.
   using BeforeWrite = std::function<void(Sample&, const Tag&)>;
-  using AfterWrite = std::function<void(const Sample&, const Tag&, bool written)>;
 
   AsyncWriter(Node& node, std::string_view topic, std::size_t capacity, std::function<bool()> stop,
-              BeforeWrite before = nullptr, AfterWrite after = nullptr)
+              BeforeWrite before = nullptr)
       : writer_(node.writer(topic, /*raw=*/true)),
         slots_(capacity < 1 ? 1 : capacity),
         stop_(std::move(stop)),
-        before_(std::move(before)),
-        after_(std::move(after)) {
+        before_(std::move(before)) {
     worker_ = std::thread([this] { run(); });
   }
   AsyncWriter(const AsyncWriter&) = delete;
@@ -127,10 +128,12 @@ class AsyncWriter {
     if (before_) before_(s.sample, s.tag);
     // (A PubSubType per thread: the generated getKey writes into the type's own buffer.)
     thread_local PubSubType type;
-    bool ok = serialize_to_raw(type, &s.sample, raw);
-    if (ok) ok = write_blocking(writer_, &raw, s.source_time_ns, stop_) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
-    if (after_) after_(s.sample, s.tag, ok);
-    return ok;
+    if (!serialize_to_raw(type, &s.sample, raw)) {
+      // (TypedWriter throws; here no caller waits: said, and not counted as written.)
+      spdlog::error("{}: a sample does not serialize; not written", writer_->get_topic()->get_name());
+      return false;
+    }
+    return write_blocking(writer_, &raw, s.source_time_ns, stop_) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
   }
 
   void run() {
@@ -158,7 +161,6 @@ class AsyncWriter {
   RawSample caller_raw_;  // commit(here)'s serialized bytes
   std::function<bool()> stop_;
   BeforeWrite before_;
-  AfterWrite after_;
   mutable std::mutex mutex_;
   std::condition_variable wake_worker_, slot_free_;
   std::uint64_t committed_ = 0, written_ = 0, written_ok_ = 0;
