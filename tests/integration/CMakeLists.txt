@@ -5,8 +5,12 @@ math(EXPR integration_domain "20 + 16 * (0x${build_hash} % 13) + 4")  # (tests/s
 
 add_executable(twin_integration dds_loopback_test.cpp)
 target_link_libraries(twin_integration PRIVATE twin_record_service twin_services_common twin_mcap GTest::gtest_main)
+# Its tests share one domain and topics (twin/sensors: the recorder's and AsyncWriter's):
+# run side by side (ctest -j), one's reader took the other's samples. The lock keeps them
+# apart from each other only.
 gtest_discover_tests(twin_integration
   PROPERTIES LABELS integration TIMEOUT 120 ENVIRONMENT "TWIN_DOMAIN_ID=${integration_domain}"
+             RESOURCE_LOCK twin_integration_domain
   DISCOVERY_TIMEOUT 30)
 
 # The twin service's faults: twin-observer as a child process of the test (the test is the

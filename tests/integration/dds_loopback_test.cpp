@@ -122,7 +122,7 @@ TEST(Profiles, LatchedCatalogReachesALateJoiner) {
 TEST(AsyncWriter, WritesEverySampleInCommitOrderFromEitherThreadWithItsKey) {
   // 900 batches of two vehicles through 8 slots, alternating runs handed to the worker
   // and written on the caller's thread: a reliable KEEP_ALL reader gets each one once, in
-  // order per vehicle; the hook ran for each; the instance keys are the vehicles'. (Within
+  // order per vehicle; the stamp ran for each; the instance keys are the vehicles'. (Within
   // the stream profile's 500 samples per instance: the reader takes them at the end.)
   twin::dds::Node sub(node_options("test-async-reader"));
   auto* reader = sub.reader("twin/sensors", nullptr, /*raw=*/true);
