@@ -240,6 +240,52 @@ void solve_blocks(Factor& f, const double* b, double* x) {
   for (int k = 0; k < f.n; ++k) x[perm[k]] = y[k];
 }
 
+// One pass of solve_units_blocks over NV four-lane groups of right-hand sides (lanes c0 ..
+// c0 + 4 NV - 1 of each row of Y): row j of the supernode held in registers while the rows
+// below it are updated from it (forward) or folded into it (backward). Through memory,
+// each update of row j waited on the store of the one before (the backward pass: 7.5 % of
+// the car's errorEKF time for 1.7 % of its instructions).
+template <int NV>
+TWIN_KERNEL void solve_units_pass(const Factor& f, double* Y, int nr, int c0, int start) {
+  const double* L = f.lx.data();
+  for (const Supernode& s : f.sn) {  // L Y = E
+    if (s.first + s.width <= start) continue;
+    const double* Ls = L + s.offset;
+    const int* rows = f.rows.data() + s.rows;
+    const double* inv = f.inv_diag.data() + s.first;
+    for (int j = 0; j < s.width; ++j) {
+      double* yj = Y + static_cast<ptrdiff_t>(s.first + j) * nr + c0;
+      const double* cj = Ls + static_cast<ptrdiff_t>(j) * s.ld;
+      const v4d d = splat(inv[j]);
+      v4d a[NV];
+      for (int v = 0; v < NV; ++v) store4(yj + 4 * v, a[v] = load4(yj + 4 * v) * d);
+      for (int i = j + 1; i < s.nrows; ++i) {
+        double* yi = Y + static_cast<ptrdiff_t>(rows[i]) * nr + c0;
+        const v4d l = splat(cj[i]);
+        for (int v = 0; v < NV; ++v) store4(yi + 4 * v, load4(yi + 4 * v) - l * a[v]);
+      }
+    }
+  }
+  for (auto s = f.sn.rbegin(); s != f.sn.rend(); ++s) {  // L^T X = Y
+    const double* Ls = L + s->offset;
+    const int* rows = f.rows.data() + s->rows;
+    const double* inv = f.inv_diag.data() + s->first;
+    for (int j = s->width - 1; j >= 0; --j) {
+      double* yj = Y + static_cast<ptrdiff_t>(s->first + j) * nr + c0;
+      const double* cj = Ls + static_cast<ptrdiff_t>(j) * s->ld;
+      v4d a[NV];
+      for (int v = 0; v < NV; ++v) a[v] = load4(yj + 4 * v);
+      for (int i = j + 1; i < s->nrows; ++i) {
+        const double* yi = Y + static_cast<ptrdiff_t>(rows[i]) * nr + c0;
+        const v4d l = splat(cj[i]);
+        for (int v = 0; v < NV; ++v) a[v] -= l * load4(yi + 4 * v);
+      }
+      const v4d d = splat(inv[j]);
+      for (int v = 0; v < NV; ++v) store4(yj + 4 * v, a[v] * d);
+    }
+  }
+}
+
 // X(:, c) = A^-1 e_{ks[c]}: the right-hand sides side by side, row-major in f.Y (row k:
 // kLanes-wide groups of them), so that each entry of L, loaded once, updates them all four
 // lanes at a time. The forward substitution starts at the first supernode holding one of
@@ -250,45 +296,20 @@ void solve_units_blocks(Factor& f, const int* ks, int count, double* X, int ldx)
   const int nr = (count + 3) / 4 * 4;  // lanes per row
   f.Y.assign(static_cast<size_t>(f.n) * static_cast<size_t>(nr), 0.0);
   double* Y = f.Y.data();
-  const double* L = f.lx.data();
   int start = f.n;
   for (int c = 0; c < count; ++c) {
     const int k = f.iperm[static_cast<size_t>(ks[c])];
     Y[static_cast<size_t>(k) * nr + c] = 1.0;
     start = std::min(start, k);
   }
-  for (const Supernode& s : f.sn) {  // L Y = E
-    if (s.first + s.width <= start) continue;
-    const double* Ls = L + s.offset;
-    const int* rows = f.rows.data() + s.rows;
-    const double* inv = f.inv_diag.data() + s.first;
-    for (int j = 0; j < s.width; ++j) {
-      double* yj = Y + static_cast<ptrdiff_t>(s.first + j) * nr;
-      const double* cj = Ls + static_cast<ptrdiff_t>(j) * s.ld;
-      const v4d d = splat(inv[j]);
-      for (int c = 0; c < nr; c += 4) store4(yj + c, load4(yj + c) * d);
-      for (int i = j + 1; i < s.nrows; ++i) {
-        double* yi = Y + static_cast<ptrdiff_t>(rows[i]) * nr;
-        const v4d l = splat(cj[i]);
-        for (int c = 0; c < nr; c += 4) store4(yi + c, load4(yi + c) - l * load4(yj + c));
-      }
-    }
-  }
-  for (auto s = f.sn.rbegin(); s != f.sn.rend(); ++s) {  // L^T X = Y
-    const double* Ls = L + s->offset;
-    const int* rows = f.rows.data() + s->rows;
-    const double* inv = f.inv_diag.data() + s->first;
-    for (int j = s->width - 1; j >= 0; --j) {
-      double* yj = Y + static_cast<ptrdiff_t>(s->first + j) * nr;
-      const double* cj = Ls + static_cast<ptrdiff_t>(j) * s->ld;
-      for (int i = j + 1; i < s->nrows; ++i) {
-        const double* yi = Y + static_cast<ptrdiff_t>(rows[i]) * nr;
-        const v4d l = splat(cj[i]);
-        for (int c = 0; c < nr; c += 4) store4(yj + c, load4(yj + c) - l * load4(yi + c));
-      }
-      const v4d d = splat(inv[j]);
-      for (int c = 0; c < nr; c += 4) store4(yj + c, load4(yj + c) * d);
-    }
+  // Sixteen lanes (four registers) per pass, then what is left.
+  int c0 = 0;
+  for (; c0 + 16 <= nr; c0 += 16) solve_units_pass<4>(f, Y, nr, c0, start);
+  switch ((nr - c0) / 4) {
+    case 3: solve_units_pass<3>(f, Y, nr, c0, start); break;
+    case 2: solve_units_pass<2>(f, Y, nr, c0, start); break;
+    case 1: solve_units_pass<1>(f, Y, nr, c0, start); break;
+    default: break;
   }
   for (int k = 0; k < f.n; ++k) {
     const double* yk = Y + static_cast<ptrdiff_t>(k) * nr;

@@ -139,12 +139,16 @@ void System::build_tangent_pattern() {
   w_csr_val_ = w_csr_mass_;
 }
 
-void System::build_tangent(double cc, double ck) const {
+void System::build_tangent(bool mass, double cc, double ck) const {
   // The symmetric part of each block, as the assembly takes it: one triangle, mirrored.
+  w_block_zero_.assign(w_blocks_.size(), !mass);  // (the mass blocks)
   for (size_t b = w_mass_blocks_; b < w_blocks_.size(); ++b) {
     const DenseBlock& d = w_blocks_[b];
     const size_t i = static_cast<size_t>(d.force), off = static_cast<size_t>(force_offset_[i]);
-    const bool tangent = m_.forces[i]->has_tangents(), inertial = m_.forces[i]->inertial();
+    const bool tangent = m_.forces[i]->has_tangents() && (cc != 0.0 || ck != 0.0);
+    const bool inertial = m_.forces[i]->inertial() && mass;
+    w_block_zero_[b] = !tangent && !inertial;
+    if (w_block_zero_[b]) continue;
     const double* K = K_.data() + off;
     const double* C = C_.data() + off;
     const double* Mi = Mi_.data() + off;
@@ -161,10 +165,13 @@ void System::build_tangent(double cc, double ck) const {
         W[a * ld + c] = v;
       }
   }
-  std::copy(w_csr_mass_.begin(), w_csr_mass_.end(), w_csr_val_.begin());
+  if (mass)
+    std::copy(w_csr_mass_.begin(), w_csr_mass_.end(), w_csr_val_.begin());
+  else
+    std::fill(w_csr_val_.begin(), w_csr_val_.end(), 0.0);
   for (int fi : w_small_forces_) {
     const size_t i = static_cast<size_t>(fi), off = static_cast<size_t>(force_offset_[i]);
-    const bool tangent = m_.forces[i]->has_tangents(), inertial = m_.forces[i]->inertial();
+    const bool tangent = m_.forces[i]->has_tangents(), inertial = m_.forces[i]->inertial() && mass;
     const size_t k = m_.forces[i]->dofs().size();
     const double* K = K_.data() + off;
     const double* C = C_.data() + off;
@@ -179,6 +186,7 @@ void System::build_tangent(double cc, double ck) const {
         w_csr_val_[static_cast<size_t>(slot[ac])] += 0.5 * v;
       }
   }
+  w_mass_ = mass;
   w_cc_ = cc;
   w_ck_ = ck;
   w_valid_ = true;
@@ -403,8 +411,9 @@ namespace {
 // out += B v over dense blocks: gather the block's coordinates, multiply, scatter.
 TWIN_SIMD_CLONES
 void block_products(const DenseBlock* blocks, size_t count, const double* vals, const double* v,
-                    double* out, double* x, double* y) {
+                    double* out, double* x, double* y, const char* skip = nullptr) {
   for (size_t b = 0; b < count; ++b) {
+    if (skip && skip[b]) continue;
     const DenseBlock& d = blocks[b];
     const int k = d.k;
     for (int a = 0; a < k; ++a) x[a] = v[d.dofs[a]];
@@ -433,10 +442,11 @@ void System::mass_add(const double* v, double* out) const {
   block_products(w_blocks_.data(), w_mass_blocks_, w_block_val_.data(), v, out, w_x_.data(), w_y_.data());
 }
 
-void System::tangent_add(double cc, double ck, const double* v, double* out) const {
-  if (!w_valid_ || cc != w_cc_ || ck != w_ck_) build_tangent(cc, ck);
+void System::tangent_add(bool mass, double cc, double ck, const double* v, double* out) const {
+  if (!w_valid_ || mass != w_mass_ || cc != w_cc_ || ck != w_ck_) build_tangent(mass, cc, ck);
   if (!w_col_.empty()) csr_add(w_csr_val_.data(), v, out);
-  block_products(w_blocks_.data(), w_blocks_.size(), w_block_val_.data(), v, out, w_x_.data(), w_y_.data());
+  block_products(w_blocks_.data(), w_blocks_.size(), w_block_val_.data(), v, out, w_x_.data(), w_y_.data(),
+                 w_block_zero_.data());
 }
 
 Eigen::VectorXd System::row_norms_squared() const {

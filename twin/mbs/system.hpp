@@ -57,7 +57,10 @@ class System {
   // out += W v, W = M + inertia blocks + cc C + ck K (the symmetric part of each block, as
   // assemble() takes it), from one compressed-row matrix merged once per tangent
   // evaluation (a projection and matrix-R's tangent take several products of it).
-  void tangent_add(double cc, double ck, const double* v, double* out) const;
+  void tangent_add(double cc, double ck, const double* v, double* out) const { tangent_add(true, cc, ck, v, out); }
+  // The same with or without the mass part (M and the inertia blocks): without, cc C + ck K
+  // over the force elements' blocks alone.
+  void tangent_add(bool mass, double cc, double ck, const double* v, double* out) const;
 
   // Assembles A into the solver's values (row_weight: per constraint row, null = 1), then
   // optionally adds a diagonal, then factorizes.
@@ -121,22 +124,25 @@ class System {
   std::vector<int> tangent_forces_;  // indices of the force elements with K or C
   // W of tangent_add and M of mass_add: the mass blocks summed per set of coordinates
   // (constant), then one block per force element with tangents or an inertia block,
-  // cc sym(C) + ck sym(K) + sym(Mi), refilled for (w_cc_, w_ck_) when those change. Large
+  // cc sym(C) + ck sym(K) + sym(Mi), refilled for (w_mass_, w_cc_, w_ck_) when those
+  // change (without the mass part: the mass blocks and sym(Mi) left out) (a block that is zero then, flagged in w_block_zero_, is skipped). Large
   // blocks as dense blocks over their coordinates (a product gathers, multiplies a dense
   // block, scatters), the small ones merged into one compressed-row matrix (both
   // triangles; the constant mass part, each small force block entry's slot).
   void build_tangent_pattern();
-  void build_tangent(double cc, double ck) const;
+  void build_tangent(bool mass, double cc, double ck) const;
   std::vector<DenseBlock> w_blocks_;
   size_t w_mass_blocks_ = 0;  // the first ones: M
   std::vector<std::vector<int>> w_mass_dofs_;
   mutable std::vector<double> w_block_val_;
+  mutable std::vector<char> w_block_zero_;
   mutable std::vector<double> w_x_, w_y_;  // a block's gathered vector and product
   std::vector<int> w_small_forces_;
   std::vector<int> w_rowptr_, w_col_, w_slot_;
   std::vector<double> w_csr_mass_;
   mutable std::vector<double> w_csr_val_;
   void csr_add(const double* val, const double* v, double* out) const;
+  mutable bool w_mass_ = true;
   mutable double w_cc_ = 0.0, w_ck_ = 0.0;
   mutable bool w_valid_ = false;
   std::vector<Block> mass_blocks_, constraint_blocks_, force_blocks_;
