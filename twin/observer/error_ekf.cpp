@@ -58,11 +58,29 @@ void ErrorEkf::propagate(double h) {
       }
     }
   }
-  // P <- F P F^T + Q: its lower triangle, mirrored (symmetric by construction, at half
-  // the second product's flops).
-  Ft_.noalias() = F_ * P_;
-  P_.triangularView<Eigen::Lower>() = Ft_ * F_.transpose();
-  P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
+  if (tangent && order_ == 2) {
+    // P <- F P F^T by F's structure, F = E + [h^2/4 I; h/2 I] S with E = [I, hI; 0, I] and
+    // S = [sx, sv] (tangent_transition): the products are those with S (n x 2n), half of
+    // F's (the car: 22 k multiplications instead of 33 k).
+    const double hh = tangent_h_;
+    SP_.noalias() = S_ * P_;  // (n x 2n)
+    Ft_ = P_;                 // F P = E P + [h^2/4 SP; h/2 SP]
+    Ft_.topRows(n) += hh * P_.bottomRows(n);
+    Ft_.topRows(n) += (0.25 * hh * hh) * SP_;
+    Ft_.bottomRows(n) += (0.5 * hh) * SP_;
+    SP_.noalias() = Ft_ * S_.transpose();  // (2n x n): (F P) F^T = (F P) E^T + [h^2/4 AS, h/2 AS]
+    P_ = Ft_;
+    P_.leftCols(n) += hh * Ft_.rightCols(n);
+    P_.leftCols(n) += (0.25 * hh * hh) * SP_.leftCols(n);
+    P_.rightCols(n) += (0.5 * hh) * SP_.leftCols(n);
+    P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();  // (symmetric to rounding)
+  } else {
+    // P <- F P F^T: its lower triangle, mirrored (symmetric by construction, at half the
+    // second product's flops).
+    Ft_.noalias() = F_ * P_;
+    P_.triangularView<Eigen::Lower>() = Ft_ * F_.transpose();
+    P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
+  }
   add_plant_noise(h, P_);
 }
 
@@ -84,6 +102,9 @@ bool ErrorEkf::tangent_transition(double h) {
   const Eigen::MatrixXd sx = a0x + Tlu.solve(-Kb_ - G * a0x);
   const Eigen::MatrixXd sv = a0v + Tlu.solve(-(Cb_ + h * Kb_) - G * a0v);
   if (!sx.allFinite() || !sv.allFinite()) return false;
+  S_.resize(n, 2 * n);
+  S_.leftCols(n) = sx;
+  S_.rightCols(n) = sv;
   F_.topLeftCorner(n, n) = Eigen::MatrixXd::Identity(n, n) + 0.25 * h * h * sx;
   F_.topRightCorner(n, n) = h * Eigen::MatrixXd::Identity(n, n) + 0.25 * h * h * sv;
   F_.bottomLeftCorner(n, n) = 0.5 * h * sx;

@@ -37,6 +37,7 @@ class ErrorEkf : public Filter {
   bool basis_fresh_ = false;  // the integrator's last R is the estimate's (set by a step of d_)
   mbs::Data scratch_;
   Eigen::MatrixXd R_, V_, F_, Ft_;
+  Eigen::MatrixXd S_, SP_;  // F's tangent part [sx, sv] (tangent_transition), and a product with it
   Eigen::VectorXd hq_, hqd_, hqdd_;
 };
 
