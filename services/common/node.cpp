@@ -159,7 +159,14 @@ eprosima::fastdds::dds::DataReader* Node::reader(std::string_view topic_name,
   if (info == nullptr) throw DdsError("unknown topic " + std::string(topic_name));
   auto* t = topic(*info, raw);
   const std::string p(profile.empty() ? info->profile : profile);
-  auto* r = subscriber_->create_datareader_with_profile(t, p, listener);
+  eprosima::fastdds::dds::DataReaderQos qos;
+  if (subscriber_->get_datareader_qos_from_profile(p, qos) != ReturnCode_t::RETCODE_OK)
+    throw DdsError(std::string(topic_name) + ": no reader profile '" + p + "'");
+  // Every reader asks for the key hash inline (20 bytes more per sample): without it,
+  // Fast DDS computes each keyed sample's instance from its bytes through the type's
+  // getKey, a decode of the whole sample (RawType's: a 6 kB twin/state, its 130 names).
+  qos.expects_inline_qos(true);
+  auto* r = subscriber_->create_datareader(t, qos, listener);
   if (r == nullptr) throw DdsError(std::string(topic_name) + ": could not create a reader with profile '" + p + "'");
   return r;
 }
