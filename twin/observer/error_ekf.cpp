@@ -71,8 +71,8 @@ void ErrorEkf::propagate(double h) {
     SP_.noalias() = Ft_ * S_.transpose();  // (2n x n): (F P) F^T = (F P) E^T + [h^2/4 AS, h/2 AS]
     P_ = Ft_;
     P_.leftCols(n) += hh * Ft_.rightCols(n);
-    P_.leftCols(n) += (0.25 * hh * hh) * SP_.leftCols(n);
-    P_.rightCols(n) += (0.5 * hh) * SP_.leftCols(n);
+    P_.leftCols(n) += (0.25 * hh * hh) * SP_;
+    P_.rightCols(n) += (0.5 * hh) * SP_;
     P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();  // (symmetric to rounding)
   } else {
     // P <- F P F^T: its lower triangle, mirrored (symmetric by construction, at half the
