@@ -46,10 +46,7 @@ void ErrorEkf::propagate(double h) {
     }
   }
   if (!tangent) {
-    if (tangent_F_) {
-      F_.setIdentity();
-      tangent_F_ = false;
-    }
+    tangent_F_ = false;
     for (Eigen::Index k = 0; k < n; ++k) {
       F_(k, n + k) = h;
       if (order_ == 3) {
@@ -58,7 +55,7 @@ void ErrorEkf::propagate(double h) {
       }
     }
   }
-  if (tangent && order_ == 2) {
+  if (tangent) {
     // P <- F P F^T by F's structure, F = E + [h^2/4 I; h/2 I] S with E = [I, hI; 0, I] and
     // S = [sx, sv] (tangent_transition): the products are those with S (n x 2n), half of
     // F's (the car: 22 k multiplications instead of 33 k).
@@ -102,13 +99,11 @@ bool ErrorEkf::tangent_transition(double h) {
   const Eigen::MatrixXd sx = a0x + Tlu.solve(-Kb_ - G * a0x);
   const Eigen::MatrixXd sv = a0v + Tlu.solve(-(Cb_ + h * Kb_) - G * a0v);
   if (!sx.allFinite() || !sv.allFinite()) return false;
+  // F = [I + h^2/4 sx, hI + h^2/4 sv; h/2 sx, I + h/2 sv], kept as S = [sx, sv] (propagate
+  // multiplies by F through it).
   S_.resize(n, 2 * n);
   S_.leftCols(n) = sx;
   S_.rightCols(n) = sv;
-  F_.topLeftCorner(n, n) = Eigen::MatrixXd::Identity(n, n) + 0.25 * h * h * sx;
-  F_.topRightCorner(n, n) = h * Eigen::MatrixXd::Identity(n, n) + 0.25 * h * h * sv;
-  F_.bottomLeftCorner(n, n) = 0.5 * h * sx;
-  F_.bottomRightCorner(n, n) = Eigen::MatrixXd::Identity(n, n) + 0.5 * h * sv;
   tangent_F_ = true;
   return true;
 }

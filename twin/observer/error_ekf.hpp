@@ -25,8 +25,8 @@ class ErrorEkf : public Filter {
   void propagate(double h) override;
   void linearize(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat) override;
   void acceleration_rows(const std::vector<int>& which, Eigen::MatrixXd& H, Eigen::VectorXd& yhat);
-  // F_ from the model's tangents (FilterOptions::Transition::tangent); false when the
-  // integrator has none yet.
+  // The tangent F from the model's tangents (FilterOptions::Transition::tangent), as S_
+  // (and Ma0x_, Ma0v_ for the accelerometers' rows); false when the integrator has none yet.
   bool tangent_transition(double h);
   // The estimate is stepped, and only it: its step's history carries over the correction.
   void corrected() override { integ_->keep_history(d_); }
@@ -36,8 +36,8 @@ class ErrorEkf : public Filter {
   Eigen::MatrixXd Mb_, Cb_, Kb_, Ma0x_, Ma0v_;  // M^-1 K, M^-1 C (the tangent transition's)
   bool basis_fresh_ = false;  // the integrator's last R is the estimate's (set by a step of d_)
   mbs::Data scratch_;
-  Eigen::MatrixXd R_, V_, F_, Ft_;
-  Eigen::MatrixXd S_, SP_;  // F's tangent part [sx, sv] (tangent_transition), and a product with it
+  Eigen::MatrixXd R_, V_, F_, Ft_;  // F_: the constant-velocity F (without the tangent transition)
+  Eigen::MatrixXd S_, SP_;  // the tangent F's part [sx, sv] (tangent_transition), and a product with it
   Eigen::VectorXd hq_, hqd_, hqdd_;
 };
 
