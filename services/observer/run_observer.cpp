@@ -310,9 +310,9 @@ int run_observer_service(const ObserverServiceOptions& o) {
   };
 
   const auto advance = [&](VehicleTwin& v, bool flush) {
-    const double t0 = v.engine->started() ? v.engine->filter().estimate().t : 0.0;
+    const double t0 = v.engine->started() ? v.engine->filter().time() : 0.0;
     v.engine->advance(flush, [&](const EngineUpdate& u) { on_update(v, u); });
-    if (v.engine->started()) source_advanced += v.engine->filter().estimate().t - t0;
+    if (v.engine->started()) source_advanced += v.engine->filter().time() - t0;
     w_state.kick();
     w_innovation.kick();
     for (std::size_t k = 0; k < n_pending; ++k) {

@@ -179,7 +179,7 @@ int TwinEngine::advance(bool flush, const std::function<void(const EngineUpdate&
     update_.readings.clear();
     for (; i < ready_.size() && ready_[i].t_ns == t_ns; ++i)
       update_.readings.push_back({sensor_of_.at(ready_[i].channel), update_.t, ready_[i].value});
-    if (update_.t < filter_->estimate().t) continue;  // (before the model's start)
+    if (update_.t < filter_->time()) continue;  // (before the model's start)
     const auto start = std::chrono::steady_clock::now();
     try {
       filter_->predict_to(update_.t);

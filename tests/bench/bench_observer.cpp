@@ -38,9 +38,12 @@ Case four_bar() { return {"four_bar.yaml", {"theta1"}, {encoder("theta1")}, 0.1}
 
 // One filter step (prediction to the next reading's time, correction) per iteration, over
 // the session again and again from its start (restarts not timed); counters: multibody
-// integrations per filter step, and the real-time factor.
+// integrations per filter step, and the real-time factor. read_estimate: the estimate read
+// after each correction too, as a twin that publishes every update does (the errorEKF makes
+// it consistent then: Filter::estimate()).
 template <typename Restart>
-void measure(benchmark::State& state, observer::Filter& f, const observer::TruthRun& tr, double dt, Restart restart) {
+void measure(benchmark::State& state, observer::Filter& f, const observer::TruthRun& tr, double dt, Restart restart,
+             bool read_estimate = false) {
   size_t i = 0;
   long steps = 0, filter_steps = 0;  // multibody steps of the sessions before the current one
   for (auto _ : state) {
@@ -54,6 +57,7 @@ void measure(benchmark::State& state, observer::Filter& f, const observer::Truth
     ++i;
     f.predict_to(tr.t[i]);
     f.correct(tr.readings[i]);
+    if (read_estimate) benchmark::DoNotOptimize(f.estimate().qd.data());
     ++filter_steps;
   }
   state.counters["mbs_steps"] = static_cast<double>(steps + f.counts().steps) / static_cast<double>(filter_steps);
@@ -98,7 +102,7 @@ Vehicle scooter() {
           {"bodies.frame_and_rider.mass=14+70", "forces.front_tyre.stiffness=111e3", "forces.rear_tyres.stiffness=2*70e3"}, 6.0};
 }
 
-void run_vehicle(benchmark::State& state, observer::FilterKind kind, const Vehicle& v) {
+void run_vehicle(benchmark::State& state, observer::FilterKind kind, const Vehicle& v, bool read_estimate = false) {
   const std::string root = TWIN_SOURCE_DIR;
   const observer::ObserverConfig cfg = observer::load_observer_config(root + "/" + v.observer);
   const std::vector<std::string> independent = observer::model_overrides(cfg);
@@ -115,13 +119,15 @@ void run_vehicle(benchmark::State& state, observer::FilterKind kind, const Vehic
       observer::simulate_truth(truth, specs, fo.integrator, fo.dt, v.duration, 1, 7, observer::ProcessNoise{}, fo.inputs);
   auto f = observer::make_filter(kind, wrong, specs, fo);
   measure(state, *f, tr, fo.dt,
-          [&] { f->initialize(mbs::Data(*wrong), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration); });
-  state.SetLabel(f->name() + " " + wrong->name);
+          [&] { f->initialize(mbs::Data(*wrong), cfg.sigma_position, cfg.sigma_velocity, cfg.sigma_acceleration); },
+          read_estimate);
+  state.SetLabel(f->name() + " " + wrong->name + (read_estimate ? ", estimate read at every step" : ""));
 }
 
 }  // namespace
 
 BENCHMARK_CAPTURE(run_vehicle, CarErrorEkf, twin::observer::FilterKind::error_ekf, car())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(run_vehicle, CarErrorEkfRead, twin::observer::FilterKind::error_ekf, car(), true)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run_vehicle, CarSsukf, twin::observer::FilterKind::ssukf, car())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run_vehicle, ScooterErrorEkf, twin::observer::FilterKind::error_ekf, scooter())->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(run_vehicle, ScooterSsukf, twin::observer::FilterKind::ssukf, scooter())->Unit(benchmark::kMicrosecond);

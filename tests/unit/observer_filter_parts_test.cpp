@@ -3,12 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 
 #include "twin/models/model_file.hpp"
 #include "twin/observer/error_ekf.hpp"
 #include "twin/observer/kalman.hpp"
+#include "twin/observer/scenario.hpp"
 #include "twin/observer/sensor.hpp"
 #include "twin/observer/sigma_point_filter.hpp"
 
@@ -118,18 +120,23 @@ TEST(Sensors, BadSpecsNameTheSensorAndField) {
   EXPECT_THROW(observer::Sensor(*m, s), std::invalid_argument);
 }
 
-// The four-bar's errorEKF with its crank encoder (sigma 0.01 rad), started at the model's
-// initial state with these standard deviations of theta1 and its rate.
-std::unique_ptr<observer::ErrorEkf> crank_encoder_ekf(const std::shared_ptr<const mbs::Model>& m, double sigma_theta,
-                                                     double sigma_rate) {
+// The four-bar's crank encoder, sigma 0.01 rad.
+observer::SensorSpec crank_encoder() {
   observer::SensorSpec s;
   s.name = "crank";
   s.kind = observer::SensorKind::encoder;
   s.coordinate = "theta1";
   s.sigma = 0.01;
+  return s;
+}
+
+// The four-bar's errorEKF (or a class derived from it) with its crank encoder, started at
+// the model's initial state with these standard deviations of theta1 and its rate.
+template <typename Ekf = observer::ErrorEkf>
+std::unique_ptr<Ekf> crank_encoder_ekf(const std::shared_ptr<const mbs::Model>& m, double sigma_theta, double sigma_rate) {
   observer::FilterOptions fo;
   fo.integrator.formulation = mbs::Formulation::matrix_r;
-  auto ekf = std::make_unique<observer::ErrorEkf>(m, std::vector<observer::SensorSpec>{s}, fo);
+  auto ekf = std::make_unique<Ekf>(m, std::vector<observer::SensorSpec>{crank_encoder()}, fo);
   Eigen::VectorXd sigma0(2);
   sigma0 << sigma_theta, sigma_rate;
   ekf->initialize(mbs::Data(*m), sigma0);
@@ -178,6 +185,54 @@ TEST(ErrorEkf, StandardDeviationsOfDependentCoordinatesAndOfFunctionsOfTheState)
   for (int c = 0; c < m->nq; ++c)
     if (c != th && q_std[c] > 1e-6) ++dependent_moving;
   EXPECT_GE(dependent_moving, 2);
+}
+
+// The errorEKF leaves a small correction's dependent coordinates to first order until the
+// estimate is read (Filter::estimate()): what it reads is on the constraints, positions and
+// velocities, and reading it does not change the filter's course: two filters on the same
+// readings, one read after every correction and one never, end bit for bit alike.
+TEST(ErrorEkf, ReadingTheEstimateFindsItConsistentAndLeavesTheFilterAlone) {
+  auto m = four_bar();
+  mbs::IntegratorOptions io;
+  io.formulation = mbs::Formulation::matrix_r;
+  const observer::TruthRun tr = observer::simulate_truth(m, {crank_encoder()}, io, 5e-3, 2.0, 1, 11);
+  // (The unread one shows its own state: d_ as the corrections leave it.)
+  struct Unread : observer::ErrorEkf {
+    using observer::ErrorEkf::ErrorEkf;
+    const mbs::Data& own_state() const { return d_; }
+  };
+  auto read = crank_encoder_ekf(m, 0.05, 0.1);
+  auto unread = crank_encoder_ekf<Unread>(m, 0.05, 0.1);
+  double worst_position = 0.0, worst_velocity = 0.0, own_velocity = 0.0;
+  for (size_t i = 1; i < tr.t.size(); ++i) {
+    for (observer::Filter* f : {static_cast<observer::Filter*>(read.get()), static_cast<observer::Filter*>(unread.get())}) {
+      f->predict_to(tr.t[i]);
+      f->correct(tr.readings[i]);
+    }
+    const mbs::Data& e = read->estimate();
+    const mbs::ConstraintViolation v = mbs::constraint_violation(*m, e);
+    worst_position = std::max(worst_position, v.position);
+    worst_velocity = std::max(worst_velocity, v.velocity);
+    own_velocity = std::max(own_velocity, mbs::constraint_violation(*m, unread->own_state()).velocity);
+  }
+  EXPECT_EQ(read->counts().updates, unread->counts().updates);
+  EXPECT_GT(read->counts().updates, 300);
+  // (Most corrections wait for the read; the first ones, of a filter far off, do not.)
+  EXPECT_GT(unread->counts().deferred, read->counts().updates / 2);
+  EXPECT_LT(unread->counts().deferred, read->counts().updates);
+  // (Velocities: one least-squares correction with G from the start of the position
+  // problem, as the corrections always made them, leaves O(moved^2 |qd|); the four-bar's
+  // corrections move it up to 5e-6: 5e-10 at |qd| 0.5 rad/s. A state moved to first order
+  // only is off by O(dz |qd|): the unread filter's own state.)
+  EXPECT_LT(worst_position, 1e-12);
+  EXPECT_LT(worst_velocity, 1e-8);
+  EXPECT_GT(own_velocity, 100.0 * worst_velocity);
+  std::printf("velocity constraints: read estimate %.2g, the filter's own state %.2g\n", worst_velocity, own_velocity);
+  const mbs::Data& a = read->estimate();
+  const mbs::Data& b = unread->estimate();
+  EXPECT_EQ(a.q, b.q);
+  EXPECT_EQ(a.qd, b.qd);
+  EXPECT_EQ(read->covariance(), unread->covariance());
 }
 
 TEST(ErrorEkf, RefusesAFormulationWithoutIndependentCoordinates) {

@@ -10,6 +10,11 @@ namespace twin::observer {
 ErrorEkf::ErrorEkf(std::shared_ptr<const mbs::Model> model, const std::vector<SensorSpec>& sensors, const FilterOptions& o,
                    bool hold_basis)
     : Filter(std::move(model), sensors, o) {
+  // The errorEKF steps its estimate from z and zd alone: a correction's dependent
+  // coordinates wait for a read of the estimate (Filter::estimate(); the car at 1 kHz: the
+  // position and velocity problems, 22 % of its filter step, only for the states read).
+  // The EKF forms step probes from the estimate's dependent coordinates: they do not.
+  defer_consistency_ = hold_basis;
   // F held for transition_interval is the linearization of one step taken then: the
   // step's own R and Newton matrix of that time serve as long (the car: their nz solves
   // and nz tangent products once every 5 steps; its RMSE the same to 10 digits).

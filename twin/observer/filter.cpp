@@ -58,6 +58,7 @@ void Filter::initialize(const mbs::Data& d0, const Eigen::VectorXd& sigma0) {
 
 void Filter::start(const mbs::Data& d0) {
   d_ = d0;
+  deferred_ = view_valid_ = false;
   if (options_.inputs) options_.inputs(d_.t, d_);
   integ_->initialize(d_);
   if (dependent_) {
@@ -233,7 +234,42 @@ void Filter::predict_to(double t) {
   while (t - d_.t > 1e-9) {
     const double h = std::min(options_.dt, t - d_.t);
     propagate(h);
+    deferred_ = view_valid_ = false;  // (the step ends consistent)
   }
+}
+
+bool Filter::move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start) {
+  if (!start || order_ != 2 || dependent_) return false;
+  start_dq_.noalias() = *start * dx.head(nz_);
+  const double scale = std::max(1.0, d.q.lpNorm<Eigen::Infinity>());
+  if (!(start_dq_.lpNorm<Eigen::Infinity>() <= kDeferMove * scale)) return false;  // (and not NaN)
+  start_dv_.noalias() = *start * dx.segment(nz_, nz_);
+  if (!start_dv_.allFinite()) return false;
+  const auto& z = coords_;
+  for (int k = 0; k < nz_; ++k) start_dq_[z[static_cast<size_t>(k)]] = start_dv_[z[static_cast<size_t>(k)]] = 0.0;
+  d.q += start_dq_;
+  d.qd += start_dv_;
+  for (int k = 0; k < nz_; ++k) {  // (z and zd exactly)
+    d.q[z[static_cast<size_t>(k)]] += dx[k];
+    d.qd[z[static_cast<size_t>(k)]] += dx[nz_ + k];
+  }
+  return true;
+}
+
+const mbs::Data& Filter::consistent_estimate() const {
+  if (!view_valid_) {
+    view_ = d_;
+    if (!integ_->conform_to_independent(view_, nullptr))
+      throw std::runtime_error(name() + ": the corrected estimate does not assemble at t = " + std::to_string(d_.t) + " s");
+    view_valid_ = true;
+  }
+  return view_;
+}
+
+void Filter::settle() {
+  if (!deferred_) return;
+  d_ = consistent_estimate();
+  deferred_ = view_valid_ = false;
 }
 
 const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
@@ -253,6 +289,7 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
     values.push_back(me.value);
   }
   if (which.empty()) return last_;
+  settle();
   const Eigen::Index m = static_cast<Eigen::Index>(which.size());
   Eigen::MatrixXd& H = H_;
   Eigen::VectorXd& yhat = yhat_;
@@ -278,7 +315,11 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
   counts_.gated += last_.gated;
   if (last_.used == 0) return last_;
   saved_ = d_;
-  if (!shift(d_, dx, estimate_basis())) {
+  if (defer_consistency_ && move_first_order(d_, dx, estimate_basis())) {
+    deferred_ = true;
+    view_valid_ = false;
+    ++counts_.deferred;
+  } else if (!shift(d_, dx, estimate_basis())) {
     d_ = saved_;
     ++counts_.failed;
     problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";
@@ -326,7 +367,7 @@ const Eigen::MatrixXd& Filter::state_directions() {
     directions_ = Eigen::MatrixXd::Constant(n, nz_, std::numeric_limits<double>::quiet_NaN());
     return directions_;
   }
-  directions_ = tangent_basis(d_);
+  directions_ = tangent_basis(estimate());
   return directions_;
 }
 
@@ -344,20 +385,21 @@ void Filter::coordinate_std(Eigen::VectorXd& q_std, Eigen::VectorXd& qd_std) {
 std::vector<double> Filter::std_of(const std::function<std::vector<double>(const mbs::Data&)>& f) {
   const Eigen::MatrixXd& T = state_directions();
   const Eigen::Index n = nz_;
-  const std::vector<double> f0 = f(d_);
+  const mbs::Data& e = estimate();
+  const std::vector<double> f0 = f(e);
   const auto m = static_cast<Eigen::Index>(f0.size());
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, 2 * n);
-  std_scratch_ = d_;
+  std_scratch_ = e;
   // Forward differences along each direction, a step of 1e-6 of the coordinates' and the
   // velocities' scale: truncation ~1e-6 relative (of a standard deviation, far below what
   // P itself is known to), at half the evaluations of central differences (the tire forces
   // of a car's outputs cost more than its filter update otherwise).
-  const double sq = 1e-6 * std::max(1.0, d_.q.lpNorm<Eigen::Infinity>());
-  const double sv = 1e-6 * std::max(1.0, d_.qd.lpNorm<Eigen::Infinity>());
+  const double sq = 1e-6 * std::max(1.0, e.q.lpNorm<Eigen::Infinity>());
+  const double sv = 1e-6 * std::max(1.0, e.qd.lpNorm<Eigen::Infinity>());
   for (Eigen::Index k = 0; k < n; ++k) {
     for (int block = 0; block < 2; ++block) {
       Eigen::VectorXd& x = block == 0 ? std_scratch_.q : std_scratch_.qd;
-      const Eigen::VectorXd& x0 = block == 0 ? d_.q : d_.qd;
+      const Eigen::VectorXd& x0 = block == 0 ? e.q : e.qd;
       const double h = block == 0 ? sq : sv;
       x = x0 + h * T.col(k);
       const std::vector<double> up = f(std_scratch_);

@@ -91,6 +91,7 @@ struct FilterCounts {
   long not_finite = 0;    // measurements skipped for a NaN or infinite value
   long failed = 0;        // corrections refused: S not positive definite, or the corrected state does not assemble
   long covariance_bad = 0;  // corrections after which P failed covariance_ok()
+  long deferred = 0;      // corrections whose dependent coordinates waited for a read (Filter::estimate())
 };
 
 class Filter {
@@ -114,7 +115,15 @@ class Filter {
   // sensor the filter does not have throws std::invalid_argument.
   const UpdateOutcome& correct(const std::vector<Measurement>& ms);
 
-  const mbs::Data& estimate() const { return d_; }
+  // The estimate: every coordinate and velocity consistent with the constraints. After a
+  // small correction of the errorEKF the dependent ones are moved to first order only
+  // (the next step needs z and zd alone, and solves the position problem anyway): the
+  // first read after it solves the position and velocity problems on a copy (the filter's
+  // course does not depend on whether or how often it is read). Throws std::runtime_error
+  // when that copy does not assemble.
+  const mbs::Data& estimate() const { return deferred_ ? consistent_estimate() : d_; }
+  // The estimate's time, without making it consistent.
+  double time() const { return d_.t; }
   const Eigen::MatrixXd& covariance() const { return P_; }
   // The coordinates whose values and rates make the state: the independent ones
   // (matrix-R), or all of them (penalty).
@@ -179,6 +188,15 @@ class Filter {
   // O(dz^2) off the constraints instead of O(dz), and ends in one iteration where it took
   // several (a correction of the car at 1 kHz: 1 factorization of G instead of 2 to 3).
   bool move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R = nullptr, const Eigen::MatrixXd* start = nullptr);
+  // The errorEKF's estimate after a correction, where the filter defers consistency
+  // (defer_consistency_): z and zd moved exactly, the dependent coordinates and velocities
+  // by start dz and start dzd, when start dz is at most kDeferMove of the positions' scale
+  // (off the constraints by O(dz^2)). False, d untouched, otherwise.
+  static constexpr double kDeferMove = 1e-3;
+  bool move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start);
+  // The filter steps d_ itself from z and zd alone and takes no other state from it: its
+  // corrections may leave the dependent coordinates to first order (estimate()).
+  bool defer_consistency_ = false;
   void complete(mbs::Data& d);
   // move(), and with force estimation d.applied_force += B^T R^T M R dzdd (B selects z,
   // R at the moved state): the force on the independent coordinates that holds their new
@@ -230,6 +248,16 @@ class Filter {
   Eigen::VectorXd yhat_, nu_, r_, dx_;
   JosephWorkspace joseph_;
   mbs::Data saved_;
+  // A correction left d_'s dependent coordinates to first order (move_first_order); view_
+  // is d_ made consistent, when view_valid_.
+  bool deferred_ = false;
+  mutable bool view_valid_ = false;
+  mutable mbs::Data view_;
+  const mbs::Data& consistent_estimate() const;
+  // d_ consistent before it is read as the estimate's own state (a correction at the time
+  // of a deferred one).
+  void settle();
+  Eigen::VectorXd start_dv_;
   Eigen::MatrixXd shift_R_, shift_MR_;  // shift()'s dq/dz and M dq/dz
   Eigen::VectorXd start_dq_;            // move()'s first-order start
   std::unique_ptr<mbs::Integrator> basis_integ_;  // dependent coordinates: matrix-R, for R
