@@ -29,6 +29,10 @@ filter:
                 theta_fl, theta_fr, theta_rl, theta_rr]
 initial_sigma: {position: 0.01, velocity: 0.1}
 chassis: chassis
+# twin/state at 100 Hz of source time, not at each of the IMU's 1 kHz updates: the car's
+# motions (body modes of 1 to 2 Hz, wheel hop near 12 Hz) are all below its 50 Hz Nyquist
+# rate; a state is 6 kB; twin/innovation and --out still carry every update.
+outputs: {state_rate: 100}
 inputs:                      # by-wire channels of the session -> model inputs
   steer: {channel: bywire.steer}
   throttle: {channel: bywire.throttle}

@@ -36,7 +36,8 @@ int main(int argc, char** argv) {
                  "reports it silent; and without a command (of source and of wall time), after which readings no longer wait "
                  "for it and it is held (default 0.5)")->check(CLI::PositiveNumber);
   app.add_option("--inputs", o.inputs, "by-wire inputs between samples: held or linear (default)")->check(CLI::IsMember({"held", "linear"}));
-  app.add_option("--state-rate", o.state_rate_hz, "twin/state per second of source time (default 0: every update)")
+  app.add_option("--state-rate", o.state_rate_hz,
+                 "twin/state per second of source time (0: every update; default: the observer file's outputs.state_rate, else 0)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--out", o.out, "also write the estimate as CSV, the columns of twinctl estimate (one vehicle)");
   app.add_flag("--exit-on-end", o.exit_on_end, "exit once the session has ended (twin-ingest reports FINISHED or FAILED)");

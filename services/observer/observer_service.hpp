@@ -17,7 +17,7 @@ struct ObserverServiceOptions {
   double reorder_window_s = 0.05;
   double silence_s = 0.5;  // source time without a sensor's sample that makes it silent
   std::string inputs = "linear";        // held | linear
-  double state_rate_hz = 0.0;           // twin/state per second of source time (0: every update)
+  double state_rate_hz = -1.0;          // twin/state per second of source time (0: every update; < 0: the observer file's outputs.state_rate)
   std::string out;                      // the estimate as CSV (twinctl estimate's columns), "" : none
   bool exit_on_end = false;             // exit once the session(s) ended (twin-ingest FINISHED)
   double idle_timeout_s = 0.0;          // wall seconds without data that end a session (0: never)

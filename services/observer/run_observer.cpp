@@ -172,8 +172,10 @@ int run_observer_service(const ObserverServiceOptions& o) {
     if (!snap.problem.empty()) r.message = snap.problem + "; " + r.message;
     return r;
   });
-  spdlog::info("observing {} with {} (domain {}, profile '{}', reorder window {} s)", o.vehicle.empty() ? "every vehicle" : o.vehicle,
-               o.observer, node.domain(), o.node.participant_profile, o.reorder_window_s);
+  const double state_rate_hz = o.state_rate_hz >= 0.0 ? o.state_rate_hz : cfg.state_rate;
+  spdlog::info("observing {} with {} (domain {}, profile '{}', reorder window {} s, twin/state {})",
+               o.vehicle.empty() ? "every vehicle" : o.vehicle, o.observer, node.domain(), o.node.participant_profile,
+               o.reorder_window_s, state_rate_hz > 0.0 ? fmt::format("at {} Hz of source time", state_rate_hz) : "at every update");
 
   const auto stop = [] { return dds::Shutdown::requested(); };
   // twin/state and twin/innovation are serialized and written on threads of their own
@@ -261,7 +263,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     observer::Filter& f = v.engine->filter();
     if (receiver_ptr) receiver_ptr->set_clocks(filter_total(), output_seconds);
-    const double period_ns = o.state_rate_hz > 0.0 ? 1e9 / o.state_rate_hz : 0.0;
+    const double period_ns = state_rate_hz > 0.0 ? 1e9 / state_rate_hz : 0.0;
     const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
     // The outputs and their standard deviations, once for the CSV row and the state.
     if (publish || v.csv) {
@@ -562,6 +564,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
       j["unused"] = snap.unknown;
       j["dropped"] = snap.dropped_pending;
       j["states_published"] = snap.states;
+      j["state_rate_hz"] = state_rate_hz;  // (0: every update)
       j["innovations_published"] = snap.innovations;
       j["vehicles"] = snap.vehicles;
       j["real_time_factor"] = snap.real_time_factor;

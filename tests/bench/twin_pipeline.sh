@@ -13,7 +13,8 @@
 #   rtf      twin-ingest --speed max -> twin-observer (errorEKF; --twin-observer: another
 #            observer file for the twin, e.g. with outputs.select) + twin-record, on the
 #            participant profile P (default shm; twin/state at HZ of source time, default
-#            every update; --no-record: without twin-record; --monitor: with twin-monitor too,
+#            the observer file's outputs.state_rate, the car's 100 Hz; 0: every update;
+#            --no-record: without twin-record; --monitor: with twin-monitor too,
 #            tests/bench/car_monitor.yaml: comfort on the IMU, the twin's yaw rate against the
 #            gyroscope): the wall time from twin-ingest's start to twin-observer's exit;
 #            real-time factor = S / wall. N runs (default 3).
@@ -29,7 +30,7 @@ build="$root/build"
 runs=3
 duration=14
 participant=shm
-state_rate=0
+state_rate=""  # (the observer file's)
 record=1
 monitor=0
 only="rtf,latency"
@@ -78,7 +79,7 @@ run_once() {
   local name=$1 speed=$2
   rm -f "$out/$name.mcap"
   "${TWIN_OBSERVER_EXE:-$bin/twin-observer}" --model "$model" --set bodies.chassis.mass=913 --observer "$twin_obs" --participant "$participant" \
-    --state-rate "$state_rate" --exit-on-end --idle-timeout 60 --summary-json "$out/$name.twin.json" > "$out/$name.twin.log" 2>&1 &
+    ${state_rate:+--state-rate "$state_rate"} --exit-on-end --idle-timeout 60 --summary-json "$out/$name.twin.json" > "$out/$name.twin.log" 2>&1 &
   local twin=$!
   pids+=("$twin")
   local rec="" subscribers=1
@@ -113,8 +114,10 @@ run_once() {
   python3 -c "print(f'{$t1 - $t0:.3f}')"
 }
 
-echo "twin pipeline: the car's J-turn, $duration s, errorEKF, participant $participant, state rate $state_rate Hz" \
-  "(0: every update), recorder $record, monitor $monitor, $runs runs"
+rate_text="at the observer file's rate"
+[ -n "$state_rate" ] && rate_text="at $state_rate Hz (0: every update)"
+echo "twin pipeline: the car's J-turn, $duration s, errorEKF, participant $participant, twin/state $rate_text," \
+  "recorder $record, monitor $monitor, $runs runs"
 rtf=()
 [[ ",$only," == *",rtf,"* ]] && for k in $(seq 1 "$runs"); do
   wall=$(run_once "rtf_$k" max)

@@ -14,6 +14,7 @@
 #include "ingest/units.hpp"
 #include "twin/models/input_table.hpp"
 #include "twin/models/model_file.hpp"
+#include "twin/observer/config.hpp"
 #include "twin/observer/scenario.hpp"
 
 namespace twin::services {
@@ -210,6 +211,27 @@ TEST(TwinEngine, ASessionWithoutASensorsChannelIsRefusedNamingIt) {
   } catch (const std::invalid_argument& ex) {
     EXPECT_NE(std::string(ex.what()).find("sensor 'crank_b' reads channel 'encoder.theta2', which session S does not have"), std::string::npos)
         << ex.what();
+  }
+}
+
+// outputs.state_rate: the twin's twin/state rate of the observer file (the car's 100 Hz);
+// a bad one is refused naming the field and its line.
+TEST(ObserverFile, StateRateIsReadAndABadOneNamesItsLine) {
+  const std::string dir = std::string(TWIN_SOURCE_DIR) + "/examples/observers/";
+  EXPECT_EQ(observer::load_observer_config(dir + "bywire_car_imu_wheels.yaml").state_rate, 100.0);
+  EXPECT_EQ(observer::load_observer_config(dir + "five_bar_encoders.yaml").state_rate, 0.0);  // (every update)
+  const std::string file = "format: twin-observer/1\nfilter: {kind: errorekf, dt: 0.005}\n"
+                           "sensors:\n  crank_a: {channel: encoder.theta1, kind: encoder, coordinate: theta1, sigma: 0.01}\n";
+  EXPECT_EQ(observer::parse_observer_config(file + "outputs: {state_rate: 50}\n", "five.yaml").state_rate, 50.0);
+  for (const char* bad : {"outputs: {state_rate: -1}\n", "outputs: {state_rate: .nan}\n", "outputs: {state_rte: 10}\n"}) {
+    try {
+      observer::parse_observer_config(file + bad, "five.yaml");
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const std::exception& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("five.yaml:5"), std::string::npos) << what;
+      EXPECT_NE(what.find("state_r"), std::string::npos) << what;
+    }
   }
 }
 

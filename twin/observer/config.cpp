@@ -224,7 +224,7 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
   }
   if (root["chassis"]) c.chassis = r.text(root["chassis"], "chassis");
   if (const auto out = root["outputs"]) {
-    r.keys(out, {"std_rate", "select"}, "'outputs'");
+    r.keys(out, {"std_rate", "select", "state_rate"}, "'outputs'");
     if (const auto sel = out["select"]) {
       if (!sel.IsSequence()) r.fail(sel, "field 'select': expected a list of output names or patterns (tire_*.Fz, spring_*, forward_velocity)");
       for (const auto& item : sel) c.output_select.push_back(r.text(item, "select"));
@@ -233,6 +233,11 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
       c.output_std_rate = r.number(out["std_rate"], "std_rate");
       if (!(c.output_std_rate >= 0.0) || !std::isfinite(c.output_std_rate))
         r.fail(out["std_rate"], "field 'std_rate': must be >= 0 Hz (0: at every state)");
+    }
+    if (out["state_rate"]) {
+      c.state_rate = r.number(out["state_rate"], "state_rate");
+      if (!(c.state_rate >= 0.0) || !std::isfinite(c.state_rate))
+        r.fail(out["state_rate"], "field 'state_rate': must be >= 0 Hz (0: at every update)");
     }
   }
   if (const auto mc = root["model_changes"]) {

@@ -75,6 +75,10 @@ struct ObserverConfig {
   double output_std_rate = 100.0;
   // Which of them twin/state carries: names or shell patterns (tire_*.Fz); empty: all.
   std::vector<std::string> output_select;
+  // How often the twin publishes twin/state, in Hz of source time (0: at every update;
+  // twin-observer --state-rate overrides). A 1 kHz IMU's updates need not each be a
+  // published state: dashboards draw at tens of Hz, and a state is 6 kB on the car.
+  double state_rate = 0.0;
 };
 
 // The filter options of the file for a model: matrix-R with the model's solver settings,
