@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "services/common/cli_checks.hpp"
 #include "services/common/node.hpp"
 #include "services/common/logging.hpp"
 #include "services/common/shutdown.hpp"
@@ -31,14 +32,14 @@ int main(int argc, char** argv) {
   app.add_option("--filter", o.filter, "errorekf, ekf, cdekf, ukf or ssukf (default: the observer file's)");
   app.add_option("--vehicle", o.vehicle, "the vehicle id to follow (default: every vehicle, a filter each)");
   app.add_option("--reorder-window", o.reorder_window_s, "s of source time a sample waits for older ones (default 0.05)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(twin::services::finite_non_negative());
   app.add_option("--silence", o.silence_s, "s of source time without a sensor's samples, while others go on, after which health "
                  "reports it silent; and without a command (of source and of wall time), after which readings no longer wait "
                  "for it and it is held (default 0.5)")->check(CLI::PositiveNumber);
   app.add_option("--inputs", o.inputs, "by-wire inputs between samples: held or linear (default)")->check(CLI::IsMember({"held", "linear"}));
   app.add_option("--state-rate", o.state_rate_hz,
                  "twin/state per second of source time (0: every update; default: the observer file's outputs.state_rate, else 0)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(twin::services::finite_non_negative());
   app.add_option("--out", o.out, "also write the estimate as CSV, the columns of twinctl estimate (one vehicle)");
   app.add_flag("--exit-on-end", o.exit_on_end, "exit once the session has ended (twin-ingest reports FINISHED or FAILED)");
   app.add_option("--terrain-timeout", o.terrain_timeout_s,
@@ -46,8 +47,8 @@ int main(int argc, char** argv) {
                  "(default 30)")
       ->check(CLI::PositiveNumber);
   app.add_option("--idle-timeout", o.idle_timeout_s, "wall seconds without data that end a session (0: never)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--duration", o.duration_s, "stop after this many wall seconds (0: until stopped)")->check(CLI::NonNegativeNumber);
+      ->check(twin::services::finite_non_negative());
+  app.add_option("--duration", o.duration_s, "stop after this many wall seconds (0: until stopped)")->check(twin::services::finite_non_negative());
   app.add_option("--summary-json", o.summary_json,
                  "at exit, write the counts, the real-time factor and the latency percentiles of the whole run (from a "
                  "sample's arrival to the state it released; and beyond the filter's own compute), and the engine "

@@ -65,6 +65,7 @@ struct VehicleTwin {
   std::unique_ptr<EstimateCsv> csv;
   std::uint64_t seq_state = 0, seq_innovation = 0;
   std::int64_t last_state_ns = INT64_MIN;
+  std::int64_t last_update_ns = INT64_MIN;  // (published at the session's end when the state rate skipped it)
   Clock::time_point last_data = Clock::now();
   bool ended = false;
   long bywire_samples = 0;
@@ -190,12 +191,14 @@ int run_observer_service(const ObserverServiceOptions& o) {
   struct StateStamp {
     Clock::time_point arrival;
     double filter_s = 0.0, compute_s = 0.0;
+    bool timed = true;  // (a session's last state, sent at its end, is no latency sample)
   };
   struct NoStamp {};
   dds::AsyncWriter<twin::msg::EstimatedStatePubSubType, StateStamp> w_state(
       node, dds::kState, kWriterSlots, stop, [&](twin::msg::EstimatedState& m, const StateStamp& s) {
         const double latency = std::chrono::duration<double, std::milli>(Clock::now() - s.arrival).count();
         m.latency_ms(latency);
+        if (!s.timed) return;
         std::lock_guard lock(latency_mutex);
         latencies_ms.push_back(latency);
         run_latency_ms.push_back(latency);
@@ -216,7 +219,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     for (const auto& [id, v] : twins) s += v.engine->counts().filter_seconds;
     return s;
   };
-  const auto publish_state = [&](VehicleTwin& v, std::int64_t t_ns) {
+  const auto publish_state = [&](VehicleTwin& v, std::int64_t t_ns, bool timed = true) {
     TwinEngine& e = *v.engine;
     observer::Filter& f = e.filter();
     const mbs::Data& d = f.estimate();
@@ -256,7 +259,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     }
     state_msg.real_time_factor(snap.real_time_factor);
     const double filter_since = filter_total() - filter_at_arrival;
-    w_state.commit(t_ns, StateStamp{newest_arrival, filter_since, filter_since + output_seconds - outputs_at_arrival},
+    w_state.commit(t_ns, StateStamp{newest_arrival, filter_since, filter_since + output_seconds - outputs_at_arrival, timed},
                    !backlog);
   };
 
@@ -264,6 +267,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     observer::Filter& f = v.engine->filter();
     if (receiver_ptr) receiver_ptr->set_clocks(filter_total(), output_seconds);
     const double period_ns = state_rate_hz > 0.0 ? 1e9 / state_rate_hz : 0.0;
+    v.last_update_ns = u.t_ns;
     const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
     // The outputs and their standard deviations, once for the CSV row and the state.
     if (publish || v.csv) {
@@ -398,6 +402,12 @@ int run_observer_service(const ObserverServiceOptions& o) {
   const auto end_session = [&](VehicleTwin& v, const std::string& why) {
     if (v.ended) return;
     advance(v, /*flush=*/true);
+    // The session's last estimate goes out even where the state rate skipped its update.
+    if (v.last_update_ns != INT64_MIN && v.last_update_ns != v.last_state_ns) {
+      v.outputs->evaluate(v.engine->filter(), v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
+      publish_state(v, v.last_update_ns, /*timed=*/false);
+      v.last_state_ns = v.last_update_ns;
+    }
     v.ended = true;
     const auto& ec = v.engine->counts();
     const auto& rc = v.engine->reorder_counts();

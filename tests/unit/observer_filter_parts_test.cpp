@@ -217,8 +217,9 @@ TEST(ErrorEkf, ReadingTheEstimateFindsItConsistentAndLeavesTheFilterAlone) {
   }
   EXPECT_EQ(read->counts().updates, unread->counts().updates);
   EXPECT_GT(read->counts().updates, 300);
-  // (Most corrections wait for the read; the first ones, of a filter far off, do not.)
-  EXPECT_GT(unread->counts().deferred, read->counts().updates / 2);
+  // (Both kinds: the four-bar's corrections at 5 ms move its links by more than kDeferMove
+  // in 3 of 4 updates, which take the exact path.)
+  EXPECT_GT(unread->counts().deferred, 20);
   EXPECT_LT(unread->counts().deferred, read->counts().updates);
   // (Velocities: one least-squares correction with G from the start of the position
   // problem, as the corrections always made them, leaves O(moved^2 |qd|); the four-bar's
@@ -233,6 +234,46 @@ TEST(ErrorEkf, ReadingTheEstimateFindsItConsistentAndLeavesTheFilterAlone) {
   EXPECT_EQ(a.q, b.q);
   EXPECT_EQ(a.qd, b.qd);
   EXPECT_EQ(read->covariance(), unread->covariance());
+}
+
+// A deferred correction whose state does not assemble (here: made so by hand) is refused
+// when that shows: the estimate reads as the one before it, and the next prediction goes
+// back to that state and covariance and counts the correction refused.
+TEST(ErrorEkf, ADeferredCorrectionThatDoesNotAssembleIsRefused) {
+  struct Breakable : observer::ErrorEkf {
+    using observer::ErrorEkf::ErrorEkf;
+    void break_state() { d_.q.setConstant(std::numeric_limits<double>::quiet_NaN()); }
+  };
+  auto m = four_bar();
+  auto f = crank_encoder_ekf<Breakable>(m, 0.05, 0.1);
+  const int th = m->coordinate_index("theta1");
+  f->predict_to(0.005);
+  const mbs::Data before = f->estimate();
+  const Eigen::MatrixXd P_before = f->covariance();
+  f->correct({{0, 0.005, before.q[th] + 1e-4}});  // (a small correction: deferred)
+  ASSERT_EQ(f->counts().deferred, 1);
+  ASSERT_EQ(f->counts().updates, 1);
+  f->break_state();
+  EXPECT_EQ(f->estimate().q, before.q);  // (the estimate before the correction)
+  f->predict_to(0.010);
+  EXPECT_EQ(f->counts().failed, 1);
+  EXPECT_EQ(f->counts().updates, 0);
+  EXPECT_EQ(f->counts().deferred, 0);
+  EXPECT_NE(f->last_problem().find("correction refused"), std::string::npos) << f->last_problem();
+  EXPECT_NEAR(f->time(), 0.010, 1e-12);
+  EXPECT_TRUE(f->estimate().q.allFinite());
+  // (The prediction went on from the state and covariance before the correction.)
+  EXPECT_GT(f->covariance()(0, 0), P_before(0, 0));
+  // Unread, the step from it fails, and the prediction refuses it and steps again.
+  const mbs::Data second = f->estimate();
+  f->correct({{0, 0.010, second.q[th] + 1e-4}});
+  ASSERT_EQ(f->counts().deferred, 1);
+  f->break_state();
+  f->predict_to(0.015);
+  EXPECT_EQ(f->counts().failed, 2);
+  EXPECT_EQ(f->counts().updates, 0);
+  EXPECT_NEAR(f->time(), 0.015, 1e-12);
+  EXPECT_TRUE(f->estimate().q.allFinite());
 }
 
 TEST(ErrorEkf, RefusesAFormulationWithoutIndependentCoordinates) {

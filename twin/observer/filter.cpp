@@ -230,10 +230,17 @@ bool Filter::shift(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixX
 }
 
 void Filter::predict_to(double t) {
+  if (deferred_ && view_valid_ && view_failed_) refuse_deferred();
   // (A step that would end within 1 ns of t ends at t.)
   while (t - d_.t > 1e-9) {
     const double h = std::min(options_.dt, t - d_.t);
-    propagate(h);
+    try {
+      propagate(h);
+    } catch (const std::runtime_error&) {
+      if (!deferred_) throw;
+      refuse_deferred();  // (a corrected state that does not assemble fails its step; the step left d_ as it was)
+      continue;
+    }
     deferred_ = view_valid_ = false;  // (the step ends consistent)
   }
 }
@@ -241,8 +248,7 @@ void Filter::predict_to(double t) {
 bool Filter::move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start) {
   if (!start || order_ != 2 || dependent_) return false;
   start_dq_.noalias() = *start * dx.head(nz_);
-  const double scale = std::max(1.0, d.q.lpNorm<Eigen::Infinity>());
-  if (!(start_dq_.lpNorm<Eigen::Infinity>() <= kDeferMove * scale)) return false;  // (and not NaN)
+  if (!(start_dq_.lpNorm<Eigen::Infinity>() <= kDeferMove)) return false;  // (and not NaN)
   start_dv_.noalias() = *start * dx.segment(nz_, nz_);
   if (!start_dv_.allFinite()) return false;
   const auto& z = coords_;
@@ -259,8 +265,8 @@ bool Filter::move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eig
 const mbs::Data& Filter::consistent_estimate() const {
   if (!view_valid_) {
     view_ = d_;
-    if (!integ_->conform_to_independent(view_, nullptr))
-      throw std::runtime_error(name() + ": the corrected estimate does not assemble at t = " + std::to_string(d_.t) + " s");
+    view_failed_ = !integ_->conform_to_independent(view_, nullptr);
+    if (view_failed_) view_ = saved_;  // (the estimate before the correction, until it is refused)
     view_valid_ = true;
   }
   return view_;
@@ -268,8 +274,26 @@ const mbs::Data& Filter::consistent_estimate() const {
 
 void Filter::settle() {
   if (!deferred_) return;
-  d_ = consistent_estimate();
+  const mbs::Data& e = consistent_estimate();
+  if (view_failed_) {
+    refuse_deferred();
+    return;
+  }
+  d_ = e;
   deferred_ = view_valid_ = false;
+  corrected();  // (the integrator's history follows the settled state)
+}
+
+void Filter::refuse_deferred() {
+  d_ = saved_;
+  P_.swap(P_next_);  // (correct() swapped them: P_next_ holds the covariance before the correction)
+  --counts_.updates;
+  --counts_.deferred;
+  counts_.measurements -= deferred_used_;
+  ++counts_.failed;
+  problem_ = "t = " + std::to_string(d_.t) + " s: the corrected state does not assemble; correction refused";
+  deferred_ = view_valid_ = view_failed_ = false;
+  corrected();
 }
 
 const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
@@ -317,7 +341,8 @@ const UpdateOutcome& Filter::correct(const std::vector<Measurement>& ms) {
   saved_ = d_;
   if (defer_consistency_ && move_first_order(d_, dx, estimate_basis())) {
     deferred_ = true;
-    view_valid_ = false;
+    view_valid_ = view_failed_ = false;
+    deferred_used_ = last_.used;
     ++counts_.deferred;
   } else if (!shift(d_, dx, estimate_basis())) {
     d_ = saved_;

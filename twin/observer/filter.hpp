@@ -121,6 +121,10 @@ class Filter {
   // first read after it solves the position and velocity problems on a copy (the filter's
   // course does not depend on whether or how often it is read). Throws std::runtime_error
   // when that copy does not assemble.
+  // (Not thread-safe: the first read after a correction writes the cache and uses the
+  // filter's integrator. The reference is valid until the next predict_to() or correct().)
+  // A corrected state that does not assemble reads as the estimate before the correction,
+  // which the next predict_to() or correct() refuses (counts().failed, last_problem()).
   const mbs::Data& estimate() const { return deferred_ ? consistent_estimate() : d_; }
   // The estimate's time, without making it consistent.
   double time() const { return d_.t; }
@@ -190,8 +194,10 @@ class Filter {
   bool move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R = nullptr, const Eigen::MatrixXd* start = nullptr);
   // The errorEKF's estimate after a correction, where the filter defers consistency
   // (defer_consistency_): z and zd moved exactly, the dependent coordinates and velocities
-  // by start dz and start dzd, when start dz is at most kDeferMove of the positions' scale
-  // (off the constraints by O(dz^2)). False, d untouched, otherwise.
+  // by start dz and start dzd, when start dz is at most kDeferMove (m or rad) in every
+  // coordinate (off the constraints by O(dz^2); an absolute bound: a car's position and
+  // wheel spins grow without bound, a scale of |q| would grow with them). False, d
+  // untouched, otherwise.
   static constexpr double kDeferMove = 1e-3;
   bool move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start);
   // The filter steps d_ itself from z and zd alone and takes no other state from it: its
@@ -251,12 +257,17 @@ class Filter {
   // A correction left d_'s dependent coordinates to first order (move_first_order); view_
   // is d_ made consistent, when view_valid_.
   bool deferred_ = false;
+  long deferred_used_ = 0;  // the measurements of that correction
   mutable bool view_valid_ = false;
+  mutable bool view_failed_ = false;  // view_ is saved_: d_ did not assemble
   mutable mbs::Data view_;
   const mbs::Data& consistent_estimate() const;
   // d_ consistent before it is read as the estimate's own state (a correction at the time
   // of a deferred one).
   void settle();
+  // The deferred correction's state does not assemble: back to the state and covariance
+  // before it, counted as a refused correction.
+  void refuse_deferred();
   Eigen::VectorXd start_dv_;
   Eigen::MatrixXd shift_R_, shift_MR_;  // shift()'s dq/dz and M dq/dz
   Eigen::VectorXd start_dq_;            // move()'s first-order start
