@@ -156,8 +156,10 @@ class MatrixR final : public FormulationBase {
     }
     // Without R, G may stay the one at the start when the iterations moved q little: the
     // rates it gives leave Phi_q qd + Phi_t at O(moved |qd|), which one least-squares
-    // correction takes to round-off (an observer's correction of the car at 1 kHz, started
-    // at q + R dz by Filter::move, moves q by 1e-8 to 1e-7: 1 factorization instead of 2).
+    // correction takes to O(moved^2 |qd|) (an observer's correction of the car at 1 kHz,
+    // started at q + R dz by Filter::move, moves q by 1e-8 to 1e-7: 1 factorization instead
+    // of 2, its velocities on the constraints to 1e-11 of |qd|; the four-bar's corrections
+    // at 5 ms move it up to 5e-6: 1e-8 of |qd|, ErrorEkf tests).
     double moved = 0.0;
     if (!positions(d, d.t, R ? kExactMove : kStaleMove, &moved)) {
       d.q = start_q_;
@@ -352,7 +354,9 @@ class MatrixR final : public FormulationBase {
   // summed).
   static constexpr double kExactMove = 1e-10, kDirectionOnly = std::numeric_limits<double>::infinity();
   // Up to this move (conform_to_independent without R) G from the start serves the rates,
-  // with correct_velocities(): zd then moves by O(moved^2 |qd|), 1e-12 of |qd|.
+  // with correct_velocities(): zd then moves, and Phi_q qd + Phi_t stays, at
+  // O(moved^2 |qd|) (the constant depends on the constraints' curvature: the four-bar
+  // keeps 1e-8 of |qd| at moves of 5e-6).
   static constexpr double kStaleMove = 1e-6;
   bool positions(Data& d, double t, double exact_beyond, double* moved_out = nullptr) {
     for (size_t k = 0; k < z_idx_.size(); ++k) d.q[z_idx_[k]] = z_[static_cast<Eigen::Index>(k)];
@@ -396,9 +400,9 @@ class MatrixR final : public FormulationBase {
     return sys_.factorize(&failed);
   }
 
-  // Phi_q qd + Phi_t to round-off by one least-squares correction of qd with the factorized
-  // G and Phi_q at q: for velocities from a G taken O(moved) away (its rates leave the
-  // constraints violated by O(moved |qd|)); zd moves by O(moved^2 |qd|).
+  // Phi_q qd + Phi_t from O(moved |qd|) to O(moved^2 |qd|) by one least-squares correction
+  // of qd with the factorized G and Phi_q at q: for velocities from a G taken O(moved) away
+  // (round-off where G is the one at q); zd moves by O(moved^2 |qd|).
   void correct_velocities(Data& d, double t) {
     sys_.eval_constraints(ctx(d, d.q, d.qd, t), true);
     sys_.jac_times(d.qd.data(), c_.data());
