@@ -263,18 +263,20 @@ int run_observer_service(const ObserverServiceOptions& o) {
                    !backlog);
   };
 
+  // The outputs and their standard deviations at the filter's estimate, for the CSV row and the state.
+  const auto evaluate_outputs = [&](VehicleTwin& v) {
+    const auto t_outputs = Clock::now();
+    v.outputs->evaluate(v.engine->filter(), v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
+    output_seconds += std::chrono::duration<double>(Clock::now() - t_outputs).count();
+  };
+
   const auto on_update = [&](VehicleTwin& v, const EngineUpdate& u) {
     observer::Filter& f = v.engine->filter();
     if (receiver_ptr) receiver_ptr->set_clocks(filter_total(), output_seconds);
     const double period_ns = state_rate_hz > 0.0 ? 1e9 / state_rate_hz : 0.0;
     v.last_update_ns = u.t_ns;
     const bool publish = v.last_state_ns == INT64_MIN || static_cast<double>(u.t_ns - v.last_state_ns) >= period_ns - 0.5;
-    // The outputs and their standard deviations, once for the CSV row and the state.
-    if (publish || v.csv) {
-      const auto t_outputs = Clock::now();
-      v.outputs->evaluate(f, v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
-      output_seconds += std::chrono::duration<double>(Clock::now() - t_outputs).count();
-    }
+    if (publish || v.csv) evaluate_outputs(v);  // (once for both)
     if (v.csv) v.csv->row(u, f, &v.values);
     if (publish) {
       publish_state(v, u.t_ns);
@@ -404,7 +406,7 @@ int run_observer_service(const ObserverServiceOptions& o) {
     advance(v, /*flush=*/true);
     // The session's last estimate goes out even where the state rate skipped its update.
     if (v.last_update_ns != INT64_MIN && v.last_update_ns != v.last_state_ns) {
-      v.outputs->evaluate(v.engine->filter(), v.values, cfg.output_std_rate > 0.0 ? 1.0 / cfg.output_std_rate : 0.0);
+      evaluate_outputs(v);
       publish_state(v, v.last_update_ns, /*timed=*/false);
       v.last_state_ns = v.last_update_ns;
     }

@@ -70,9 +70,9 @@ echo "updates $rows ($with_readings with readings), readings used $used; recorde
 # twin/innovation is a stream (reliable, every sample): one per update with readings.
 # twin/state at the observer file's outputs.state_rate, 100 Hz of source time: one state per
 # ten of the car's 1 kHz updates (the CSV has them all), and the session's last update's.
-# It keeps the last 16 per reader: a
-# recorder that falls behind on a loaded host loses older states by the profile's design
-# (CI, 2026-12-17: 8 of 1500 at every update), never more than it was sent.
+# It keeps the last 16 per reader: a recorder that falls behind on a loaded host loses older
+# states by the profile's design (CI, 2026-12-17: 8 of 1500 at every update), never more
+# than it was sent.
 expect_eq "twin/innovation messages (one per update with readings)" "$n_innov" "$with_readings"
 states=$(( (rows + 9) / 10 + 1 ))
 [ "$n_state" -le "$states" ] || fail "more states recorded ($n_state) than the 100 Hz rate gives ($states of $rows updates)"

@@ -229,16 +229,14 @@ ObserverConfig parse_observer_config(const std::string& yaml_text, const std::st
       if (!sel.IsSequence()) r.fail(sel, "field 'select': expected a list of output names or patterns (tire_*.Fz, spring_*, forward_velocity)");
       for (const auto& item : sel) c.output_select.push_back(r.text(item, "select"));
     }
-    if (out["std_rate"]) {
-      c.output_std_rate = r.number(out["std_rate"], "std_rate");
-      if (!(c.output_std_rate >= 0.0) || !std::isfinite(c.output_std_rate))
-        r.fail(out["std_rate"], "field 'std_rate': must be >= 0 Hz (0: at every state)");
-    }
-    if (out["state_rate"]) {
-      c.state_rate = r.number(out["state_rate"], "state_rate");
-      if (!(c.state_rate >= 0.0) || !std::isfinite(c.state_rate))
-        r.fail(out["state_rate"], "field 'state_rate': must be >= 0 Hz (0: at every update)");
-    }
+    const auto rate = [&](const char* key, const char* zero, double& value) {
+      if (!out[key]) return;
+      value = r.number(out[key], key);
+      if (!(value >= 0.0) || !std::isfinite(value))
+        r.fail(out[key], std::string("field '") + key + "': must be >= 0 Hz (0: " + zero + ")");
+    };
+    rate("std_rate", "at every state", c.output_std_rate);
+    rate("state_rate", "at every update", c.state_rate);
   }
   if (const auto mc = root["model_changes"]) {
     if (!mc.IsSequence()) r.fail(mc, "'model_changes': expected a list of PATH=VALUE (as twinctl --set takes them)");

@@ -194,18 +194,26 @@ void Filter::complete(mbs::Data& d) {
   if (reads_accelerations_ && order_ == 2 && !dependent_) integ_->solve_dynamics(d);
 }
 
-bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R, const Eigen::MatrixXd* start) {
+void Filter::add_dependent(Eigen::VectorXd& delta, Eigen::VectorXd& x) const {
+  for (int k = 0; k < nz_; ++k) delta[coords_[static_cast<size_t>(k)]] = 0.0;  // (the state's own: move_state())
+  x += delta;
+}
+
+void Filter::move_state(mbs::Data& d, const Eigen::VectorXd& dx) const {
   const auto& z = coords_;
-  if (start && !dependent_) {
-    start_dq_.noalias() = *start * dx.head(nz_);
-    for (int k = 0; k < nz_; ++k) start_dq_[z[static_cast<size_t>(k)]] = 0.0;  // (set exactly below)
-    d.q += start_dq_;
-  }
   for (int k = 0; k < nz_; ++k) {
     d.q[z[static_cast<size_t>(k)]] += dx[k];
     d.qd[z[static_cast<size_t>(k)]] += dx[nz_ + k];
     if (order_ == 3) d.qdd[z[static_cast<size_t>(k)]] += dx[2 * nz_ + k];
   }
+}
+
+bool Filter::move(mbs::Data& d, const Eigen::VectorXd& dx, Eigen::MatrixXd* R, const Eigen::MatrixXd* start) {
+  if (start && !dependent_) {
+    start_dq_.noalias() = *start * dx.head(nz_);
+    add_dependent(start_dq_, d.q);
+  }
+  move_state(d, dx);
   // Dependent coordinates: back onto the constraints, the nearest consistent state (a
   // sigma point 4 sigma out along a tangent is off them to second order, 0.1 m on the
   // five-bar's cranks at the pi/16 start, and neither the penalty step nor an accelerometer
@@ -230,7 +238,7 @@ bool Filter::shift(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixX
 }
 
 void Filter::predict_to(double t) {
-  if (deferred_ && view_valid_ && view_failed_) refuse_deferred();
+  if (deferred_ && view_failed_) refuse_deferred();
   // (A step that would end within 1 ns of t ends at t.)
   while (t - d_.t > 1e-9) {
     const double h = std::min(options_.dt, t - d_.t);
@@ -241,7 +249,7 @@ void Filter::predict_to(double t) {
       refuse_deferred();  // (a corrected state that does not assemble fails its step; the step left d_ as it was)
       continue;
     }
-    deferred_ = view_valid_ = false;  // (the step ends consistent)
+    deferred_ = view_valid_ = view_failed_ = false;  // (the step ends consistent)
   }
 }
 
@@ -251,14 +259,9 @@ bool Filter::move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eig
   if (!(start_dq_.lpNorm<Eigen::Infinity>() <= kDeferMove)) return false;  // (and not NaN)
   start_dv_.noalias() = *start * dx.segment(nz_, nz_);
   if (!start_dv_.allFinite()) return false;
-  const auto& z = coords_;
-  for (int k = 0; k < nz_; ++k) start_dq_[z[static_cast<size_t>(k)]] = start_dv_[z[static_cast<size_t>(k)]] = 0.0;
-  d.q += start_dq_;
-  d.qd += start_dv_;
-  for (int k = 0; k < nz_; ++k) {  // (z and zd exactly)
-    d.q[z[static_cast<size_t>(k)]] += dx[k];
-    d.qd[z[static_cast<size_t>(k)]] += dx[nz_ + k];
-  }
+  add_dependent(start_dq_, d.q);
+  add_dependent(start_dv_, d.qd);
+  move_state(d, dx);
   return true;
 }
 

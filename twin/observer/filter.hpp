@@ -119,8 +119,7 @@ class Filter {
   // small correction of the errorEKF the dependent ones are moved to first order only
   // (the next step needs z and zd alone, and solves the position problem anyway): the
   // first read after it solves the position and velocity problems on a copy (the filter's
-  // course does not depend on whether or how often it is read). Throws std::runtime_error
-  // when that copy does not assemble.
+  // course does not depend on whether or how often it is read).
   // (Not thread-safe: the first read after a correction writes the cache and uses the
   // filter's integrator. The reference is valid until the next predict_to() or correct().)
   // A corrected state that does not assemble reads as the estimate before the correction,
@@ -200,6 +199,11 @@ class Filter {
   // untouched, otherwise.
   static constexpr double kDeferMove = 1e-3;
   bool move_first_order(mbs::Data& d, const Eigen::VectorXd& dx, const Eigen::MatrixXd* start);
+  // x += delta off the state's coordinates (their entries of delta zeroed): a first-order
+  // move of the dependent coordinates or velocities.
+  void add_dependent(Eigen::VectorXd& delta, Eigen::VectorXd& x) const;
+  // The state's own coordinates, velocities (and accelerations) moved by dx, exactly.
+  void move_state(mbs::Data& d, const Eigen::VectorXd& dx) const;
   // The filter steps d_ itself from z and zd alone and takes no other state from it: its
   // corrections may leave the dependent coordinates to first order (estimate()).
   bool defer_consistency_ = false;
